@@ -1,0 +1,28 @@
+# graspxl_jax: every target calls the package; see README.md.
+PY ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+HAND ?= mano
+
+.PHONY: setup test lint format
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@command -v $(PY) >/dev/null || { echo "need $(PY) (or run: make PY=python3 ...)"; exit 1; }
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+test: setup
+	$(BIN)/python -m pytest -n 2 --dist loadgroup tests
+
+lint: setup
+	$(BIN)/ruff check graspxl_jax tests bench
+	$(BIN)/ruff format --check graspxl_jax tests bench
+
+format: setup
+	$(BIN)/ruff format graspxl_jax tests bench
+	$(BIN)/ruff check --fix graspxl_jax tests bench

@@ -5,7 +5,14 @@ Data flows one way: ``hands`` / ``objects`` (CPU, MjSpec, trimesh, coacd) -> ``s
 checkpoints -> ``rollout`` / ``evaluate`` / ``export``.
 """
 
-from graspxl_jax.errors import (
+import os
+
+# Headless rendering by default; must be set before mujoco is first imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
+if os.environ["MUJOCO_GL"] in ("egl", "osmesa"):
+    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+from graspxl_jax.errors import (  # noqa: E402
     CheckpointError,
     GraspXLError,
     HandError,

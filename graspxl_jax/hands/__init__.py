@@ -1,0 +1,20 @@
+"""Hand registry: `load_hand(name)` gives any of the five hands mounted on the common wrist.
+
+>>> hand = load_hand("shadow")           # doctest: +SKIP
+>>> model = hand.spec.compile()          # doctest: +SKIP
+"""
+
+from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_BODY, WRIST_JOINTS, HandSpec, mount_on_wrist
+
+__all__ = [
+    "HAND_PREFIX",
+    "HANDS",
+    "WRIST_BODY",
+    "WRIST_JOINTS",
+    "Hand",
+    "HandSpec",
+    "hand_names",
+    "hand_spec",
+    "load_hand",
+    "mount_on_wrist",
+]

@@ -1,0 +1,120 @@
+"""The five hands by name, and `load_hand`."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import pathlib
+
+import mujoco
+
+from graspxl_jax.errors import HandError
+from graspxl_jax.hands import faive, mano, menagerie
+from graspxl_jax.hands.spec import HandSpec, mount_on_wrist
+
+
+def _menagerie_spec(layout: menagerie.MenagerieLayout, links: tuple[str, ...], **kw) -> HandSpec:
+    return HandSpec(
+        build=functools.partial(menagerie.build_menagerie_hand, layout),
+        links=links,
+        fingertips=tuple(f"tip_{b}" for b in layout.distal_bodies),
+        midpoint_sites=(f"tip_{layout.distal_bodies[0]}", "midpoint_middle"),
+        open_pose=layout.open_pose,
+        **kw,
+    )
+
+
+SHADOW = _menagerie_spec(
+    menagerie.SHADOW,
+    name="shadow",
+    source="MuJoCo Menagerie shadow_hand/right_hand.xml (Shadow Dexterous Hand E3M5)",
+    licence="Apache-2.0",
+    links=(
+        "rh_palm",
+        *(f"rh_{f}{p}" for f in ("ff", "mf", "rf") for p in ("knuckle", "proximal", "middle", "distal")),
+        *(f"rh_lf{p}" for p in ("metacarpal", "knuckle", "proximal", "middle", "distal")),
+        *(f"rh_th{p}" for p in ("base", "proximal", "hub", "middle", "distal")),
+    ),
+)
+ALLEGRO = _menagerie_spec(
+    menagerie.ALLEGRO,
+    name="allegro",
+    source="MuJoCo Menagerie wonik_allegro/right_hand.xml (Wonik Allegro Hand V4)",
+    licence="BSD-2-Clause",
+    links=(
+        "palm",
+        *(f"{f}_{p}" for f in ("ff", "mf", "rf", "th") for p in ("base", "proximal", "medial", "distal", "tip")),
+    ),
+)
+LEAP = _menagerie_spec(
+    menagerie.LEAP,
+    name="leap",
+    source="MuJoCo Menagerie leap_hand/right_hand.xml (LEAP Hand)",
+    licence="MIT",
+    links=(
+        "palm",
+        *(f"{f}_{p}" for f in ("if", "mf", "rf") for p in ("bs", "px", "md", "ds")),
+        *(f"th_{p}" for p in ("mp", "bs", "px", "ds")),
+    ),
+)
+
+HANDS: dict[str, HandSpec] = {
+    h.name: h for h in (mano.MANO, SHADOW, ALLEGRO, faive.FAIVE, LEAP)
+}
+
+
+def hand_names() -> tuple[str, ...]:
+    """Registered hand names, in registry order."""
+    return tuple(HANDS)
+
+
+def hand_spec(name: str) -> HandSpec:
+    """The `HandSpec` of a registered hand; unknown names list the known ones."""
+    try:
+        return HANDS[name]
+    except KeyError:
+        raise HandError(f"unknown hand '{name}'; known hands: {', '.join(HANDS)}") from None
+
+
+@dataclasses.dataclass(frozen=True)
+class Hand:
+    """A loaded hand: its description and a fresh spec mounted on the 6-DoF wrist.
+
+    Names in ``spec`` carry `graspxl_jax.hands.HAND_PREFIX` (the wrist's names do not).
+    """
+
+    info: HandSpec
+    spec: mujoco.MjSpec
+
+    def compile(self) -> mujoco.MjModel:
+        """Compile the mounted hand on its own (no table, no object)."""
+        return self.spec.compile()
+
+
+def load_hand(
+    name: str, *, mano_pkl: str | pathlib.Path | None = None, betas=None
+) -> Hand:
+    """Load a hand by name, mounted on the common wrist.
+
+    Args:
+      name: one of `hand_names()`.
+      mano_pkl: for ``name="mano"`` only: a user's ``MANO_RIGHT.pkl``; the hand's joints and
+        capsules then come from the MANO template (and ``betas``) instead of anthropometry.
+      betas: ``(10,)`` MANO shape parameters, with ``mano_pkl``.
+
+    Raises:
+      HandError: unknown name, MANO options on another hand, a bad MANO file, or a Menagerie
+        hand that cannot be found (the message says how to fix it).
+    """
+    info = hand_spec(name)
+    if mano_pkl is not None or betas is not None:
+        if name != "mano":
+            raise HandError(f"mano_pkl/betas apply to the 'mano' hand only, not '{name}'")
+        if mano_pkl is None:
+            raise HandError("betas given without mano_pkl: pass the path of MANO_RIGHT.pkl")
+        from graspxl_jax.hands.mano_pkl import build_mano_from_pkl
+
+        bare = build_mano_from_pkl(mano_pkl, betas=betas)
+    else:
+        bare = info.build()
+    return Hand(info=info, spec=mount_on_wrist(bare, info))

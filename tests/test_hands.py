@@ -1,0 +1,182 @@
+"""Every registered hand: compiles natively and in MJX, counts, PD tracking, open pose, errors."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from graspxl_jax.errors import HandError
+from graspxl_jax.hands import HAND_PREFIX, WRIST_JOINTS, hand_names, load_hand
+from graspxl_jax.hands.__main__ import describe
+
+# name: (finger DoF, finger actuators)
+EXPECTED = {
+    "mano": (45, 45),
+    "shadow": (24, 20),
+    "allegro": (16, 16),
+    "leap": (16, 16),
+}
+FAIVE_ACTUATED = 11
+PD_STEPS = 400  # native steps of 2.5 ms (1 s)
+PD_TOL = 0.03  # rad (or tendon length for Shadow's coupled distal actuators)
+
+
+def per_hand(fn):
+    """Parametrise over hands, one xdist group per hand so its fixtures compile once."""
+    params = [pytest.param(n, marks=pytest.mark.xdist_group(f"hand-{n}")) for n in hand_names()]
+    return pytest.mark.parametrize("name", params)(fn)
+
+
+@functools.cache
+def compiled(name: str) -> tuple[mujoco.MjModel, object]:
+    hand = load_hand(name)
+    hand.spec.option.timestep = 0.0025
+    return hand.compile(), hand.info
+
+
+def open_pose_data(name: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    model, info = compiled(name)
+    data = mujoco.MjData(model)
+    for joint, angle in info.open_pose:
+        data.qpos[model.jnt_qposadr[model.joint(HAND_PREFIX + joint).id]] = angle
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+@per_hand
+def test_counts(name):
+    row = describe(name)
+    assert row["wrist_dof"] == 6
+    assert row["n_actuators"] == row["finger_actuators"] + 6
+    if name == "faive":
+        assert row["finger_actuators"] == FAIVE_ACTUATED
+        assert row["finger_dof"] > FAIVE_ACTUATED  # coupled rolling joints are extra DoF
+    else:
+        assert (row["finger_dof"], row["finger_actuators"]) == EXPECTED[name]
+    if name == "mano":
+        assert row["n_links"] == 16
+
+
+@per_hand
+def test_names_resolve(name):
+    model, info = compiled(name)
+    for body in info.links:
+        assert model.body(HAND_PREFIX + body).id > 0
+    for site in (*info.fingertips, *info.midpoint_sites):
+        assert model.site(HAND_PREFIX + site).id >= 0
+    for joint, _ in info.open_pose:
+        model.joint(HAND_PREFIX + joint)
+    assert [model.joint(i).name for i in range(6)] == list(WRIST_JOINTS)
+
+
+@per_hand
+def test_collision_geoms_mjx_friendly(name):
+    model, _ = compiled(name)
+    allowed = {mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE}
+    allowed |= {mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH}
+    for g in range(model.ngeom):
+        if not (model.geom_contype[g] or model.geom_conaffinity[g]):
+            continue
+        assert model.geom_type[g] in allowed, model.geom(g).name
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
+            assert model.mesh_vertnum[model.geom_dataid[g]] <= 32
+
+
+@per_hand
+def test_open_pose_has_no_self_contact(name):
+    model, data = open_pose_data(name)
+    pairs = [
+        (model.body(model.geom_bodyid[c.geom1]).name, model.body(model.geom_bodyid[c.geom2]).name)
+        for c in data.contact[: data.ncon]
+    ]
+    assert pairs == []
+
+
+@per_hand
+def test_canonical_frame(name):
+    """Fingers point along +z of the wrist; the midpoint lies in front of the palm (+x side)."""
+    model, data = open_pose_data(name)
+    _, info = compiled(name)
+    middle = data.site_xpos[model.site(HAND_PREFIX + info.midpoint_sites[1]).id]
+    assert middle[2] > 0.05 and abs(middle[0]) < 0.05 and abs(middle[1]) < 0.05
+    tips = np.array([data.site_xpos[model.site(HAND_PREFIX + s).id] for s in info.fingertips])
+    assert (tips[1:, 2] > 0.08).all()  # non-thumb fingertips ahead of the wrist
+    assert tips[0, 0] > 0.0  # the opened thumb sits on the palm side
+
+
+@per_hand
+def test_pd_reaches_random_target(name):
+    """With self-collision off (as in the scene), random in-range targets are tracked."""
+    hand = load_hand(name)
+    hand.spec.option.timestep = 0.0025
+    for g in hand.spec.geoms:
+        if g.contype or g.conaffinity:
+            g.contype, g.conaffinity = 2, 1  # the scene's hand bits: hand-hand never collides
+    model = hand.compile()
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    acts = np.arange(6, model.nu)
+    lo, hi = model.actuator_ctrlrange[acts].T
+    data.ctrl[acts] = rng.uniform(lo, hi)
+    for _ in range(PD_STEPS):
+        mujoco.mj_step(model, data)
+    err = np.abs(data.actuator_length[acts] - data.ctrl[acts])
+    assert err.max() < PD_TOL, model.actuator(acts[err.argmax()]).name
+    assert np.abs(data.qpos[:6]).max() < 1e-3  # wrist holds still under gravity compensation
+
+
+@per_hand
+def test_mjx_step(name):
+    model, _ = compiled(name)
+    mx = mjx.put_model(model, impl="jax")
+    _, data = open_pose_data(name)
+    dx = mjx.put_data(model, data, impl="jax")
+    dx = dx.replace(ctrl=jnp.asarray(data.qpos[:6].tolist() + [0.0] * (model.nu - 6)))
+    dx = jax.jit(mjx.step)(mx, dx)
+    assert np.isfinite(np.asarray(dx.qpos)).all()
+    assert np.isfinite(np.asarray(dx.qvel)).all()
+
+
+def test_unknown_hand_lists_known_names():
+    with pytest.raises(HandError, match="known hands: mano, shadow, allegro, faive, leap"):
+        load_hand("robotiq")
+
+
+def test_mano_options_only_for_mano():
+    with pytest.raises(HandError, match="mano"):
+        load_hand("shadow", mano_pkl="x.pkl")
+
+
+def test_offline_menagerie_error_says_how_to_fix(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "MENAGERIE_ROOT"}
+    env["HOME"] = str(tmp_path)  # empty download cache
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    env["MENAGERIE_CACHE_DIR"] = str(tmp_path)
+    env["https_proxy"] = env["http_proxy"] = "http://127.0.0.1:9"  # no network, quickly
+    code = "from graspxl_jax.hands import load_hand; load_hand('allegro')"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode != 0
+    assert "MENAGERIE_ROOT" in out.stderr
+
+
+def test_cli_json_lists_five_hands():
+    out = subprocess.run(
+        [sys.executable, "-m", "graspxl_jax.hands", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    rows = json.loads(out.stdout)
+    assert [r["name"] for r in rows] == ["mano", "shadow", "allegro", "faive", "leap"]
+    for r in rows:
+        assert {"name", "finger_dof", "wrist_dof", "n_actuators", "n_links", "source"} <= set(r)

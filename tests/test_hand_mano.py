@@ -73,6 +73,8 @@ def test_counts(model):
     for name in (*MANO.fingertips, *MANO.midpoint_sites):
         model.site(HAND_PREFIX + name)
     np.testing.assert_allclose(model.actuator_ctrlrange[6:], model.jnt_range[6:])
+    allowed = {int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_BOX)}
+    assert {int(model.geom_type[g]) for g in _hand_geoms(model)} == allowed
     assert 0.35 < model.body_subtreemass[model.body(HAND_PREFIX + "palm").id] < 0.45
 
 

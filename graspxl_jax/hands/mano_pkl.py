@@ -170,7 +170,7 @@ def _check_shapes(arrays: dict[str, np.ndarray], path: Path) -> None:
         "kintree_table": (2, N_JOINTS),
     }
     for key, shape in want.items():
-        if arrays[key].shape != shape or arrays[key].ndim != 2:
+        if arrays[key].shape != shape:
             raise HandError(f"{path}: {key} has shape {arrays[key].shape}, expected {shape}")
     shapedirs = arrays["shapedirs"]
     if shapedirs.ndim != 3 or shapedirs.shape[:2] != (n_verts, 3):

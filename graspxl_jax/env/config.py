@@ -1,0 +1,92 @@
+"""The env's `ml_collections.ConfigDict` and the per-phase reward weights (from FACTS.md)."""
+
+from __future__ import annotations
+
+from ml_collections import config_dict
+
+PHASES = ("fixed", "free")
+
+# Reward weights, phase `fixed` -> phase `free` (the original's curriculum; see docs/design.md).
+REWARD_SCALES = {
+    "fixed": dict(
+        contact_graspable=1.0,
+        contact_non_graspable=-1.0,
+        force_graspable=0.3,
+        force_non_graspable=-0.15,
+        distance_graspable=-0.3,
+        distance_non_graspable=0.06,
+        heading=-1.0,
+        rotation=-1.0,
+        midpoint=-10.0,
+        hand_velocity=-0.001,
+        object_velocity=0.0,
+        anatomy=-0.2,
+        displacement=-10.0,
+    ),
+    "free": dict(
+        contact_graspable=1.0,
+        contact_non_graspable=-1.0,
+        force_graspable=0.5,
+        force_non_graspable=-0.25,
+        distance_graspable=-0.3,
+        distance_non_graspable=0.06,
+        heading=-0.01,
+        rotation=-0.01,
+        midpoint=-10.0,
+        hand_velocity=-0.001,
+        object_velocity=-0.1,
+        anatomy=-0.1,
+        displacement=-10.0,
+    ),
+}
+
+
+def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
+    """Env settings; override with dotted keys, e.g. ``cfg.reward.scales.midpoint = -5``.
+
+    Args:
+      phase: ``"fixed"`` (object immovable, goal-heavy weights) or ``"free"``.
+    """
+    if phase not in PHASES:
+        raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
+    cfg = config_dict.ConfigDict()
+    cfg.phase = phase
+    cfg.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (2.5 ms)
+    cfg.grasp_steps = 100
+    cfg.hold_steps = 30
+    cfg.lift_steps = 0  # training: 0; evaluation: 50
+    cfg.lift_height = 0.2  # m, wrist/midpoint target rise over the lift steps
+    cfg.action_std_wrist = 0.005  # residual PD-target step per unit action (m or rad)
+    cfg.action_std_finger = 0.015  # rad
+    cfg.residual_limit = 0.1  # |accumulated wrist residual| cap (m or rad)
+    cfg.guidance = True  # objective-driven wrist guidance (ablation: False)
+    cfg.guidance_pos_step = 0.02  # m, max guidance bias per control step
+    cfg.guidance_rot_step = 0.1  # rad
+    cfg.distance_features = True  # nearest-point vectors (ablation: False)
+    cfg.start_distance = 0.3  # m, wrist start from the target midpoint along -heading
+    cfg.force_cap = 5.0  # lambda: forces capped at lambda * object weight
+    cfg.fingertip_weight = 4.0  # distance-term weight of fingertip links (the original's x4)
+    cfg.distance_clip = 0.1  # m, distance terms saturate beyond this
+    cfg.displacement_limit = 0.32  # m, phase `free`: object moved further ends the episode
+    cfg.max_velocity = 100.0  # |qvel| beyond this counts as a physics blow-up
+    cfg.success_lift = 0.1  # m
+    cfg.success_midpoint = 0.1  # m
+    cfg.objective = config_dict.ConfigDict()
+    cfg.objective.max_width = 0.12  # m, graspable width across the hand (12 cm rule)
+    cfg.objective.candidates = 16  # objective samples tried per reset (first valid kept)
+    cfg.objective.toward_centroid = 0.01  # m, midpoint moved toward the graspable centroid
+    cfg.objective.min_clearance = 0.03  # m, start pose above the table top
+    cfg.reward = config_dict.ConfigDict()
+    cfg.reward.scales = config_dict.ConfigDict(REWARD_SCALES[phase])
+    cfg.lock()
+    return cfg
+
+
+def set_phase(cfg: config_dict.ConfigDict, phase: str) -> config_dict.ConfigDict:
+    """A copy of ``cfg`` in ``phase``, with that phase's reward weights."""
+    out = config_dict.ConfigDict(cfg.to_dict())
+    new = default_config(phase)
+    out.phase = phase
+    out.reward.scales = new.reward.scales
+    out.lock()
+    return out

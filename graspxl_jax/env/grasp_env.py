@@ -1,0 +1,292 @@
+"""`GraspEnv`: the GraspXL task for one world (Playground/Brax contract), batched by wrappers.
+
+``reset(rng) -> State`` samples an objective with the paper's heuristics; ``reset_to(rng,
+objective)`` takes a user's. ``step(state, action) -> State`` applies residual PD targets plus
+the objective-driven wrist guidance for one 10 ms control step (4 physics steps of 2.5 ms).
+The env reads ``self._mjx_model`` and ``self._object`` on every call: `WorldBatch` swaps them
+per world so that different worlds hold different objects.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from brax.envs.base import Env, State
+from mujoco import mjx
+
+from graspxl_jax import rotations as rot
+from graspxl_jax.env.config import default_config
+from graspxl_jax.env.features import Features, compute_features, static_maps
+from graspxl_jax.env.objectives import ObjectData, Objective, sample_objective
+from graspxl_jax.env.rewards import anatomy_cost, reward_terms
+from graspxl_jax.hands.spec import HAND_PREFIX
+from graspxl_jax.scene.build import Scene
+
+
+def euler_xyz(frame: jax.Array) -> jax.Array:
+    """Wrist hinge angles (x, then y, then z, intrinsic) of a rotation ``(3, 3)``: ``(3,)``."""
+    b = jnp.arcsin(jnp.clip(frame[0, 2], -1.0, 1.0))
+    a = jnp.arctan2(-frame[1, 2], frame[2, 2])
+    c = jnp.arctan2(-frame[0, 1], frame[0, 0])
+    return jnp.array([a, b, c])
+
+
+def _open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Open-pose qpos ``(nq,)``, its actuator targets ``(nu,)`` and midpoint in the wrist frame."""
+    m = scene.mj_model
+    d = mujoco.MjData(m)
+    for joint, angle in scene.hand.open_pose:
+        d.qpos[m.jnt_qposadr[m.joint(HAND_PREFIX + joint).id]] = angle
+    mujoco.mj_forward(m, d)
+    mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
+    return d.qpos.copy(), d.actuator_length.copy(), mid  # wrist at the origin, identity
+
+
+class GraspEnv(Env):
+    """Grasp one object following one objective, in one world.
+
+    Args:
+      scene: the compiled scene (hand, table, object slot); its ``mjx_model`` is the template.
+      obj: the default world's `ObjectData` (`WorldBatch` swaps it per world).
+      config: `default_config` (or overrides).
+    """
+
+    def __init__(self, scene: Scene, obj: ObjectData, config=None):
+        self._scene = scene
+        self._index = scene.index
+        self._cfg = config if config is not None else default_config()
+        self._mjx_model = scene.mjx_model
+        self._object = obj
+        m = scene.mj_model
+        self._maps = static_maps(m, self._index)
+        self._n_substeps = max(1, round(self._cfg.ctrl_dt / m.opt.timestep))
+        self._qpos0, self._ctrl0, self._mid_local = _open_pose(scene)
+        idx = self._index
+        self._wrist_act = np.asarray(idx.wrist_actuator_ids)
+        self._finger_act = np.asarray(idx.finger_actuator_ids)
+        self._finger_range = m.actuator_ctrlrange[self._finger_act].astype(np.float32)
+        self._wrist_range = m.jnt_range[[int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in
+                                         idx.wrist_qpos_adr]].astype(np.float32)
+        names = [m.joint(j).name for j in idx.finger_joint_ids]
+        self._twist = np.array([n.endswith("twist") for n in names], np.float32)
+        self._abduction = np.array([n.endswith("abd") for n in names], np.float32)
+        self._anatomy = scene.hand.anatomy
+        self._table_top = scene.config.table_top
+        self._obs_size = int(self._observe(self._dummy_features(), jnp.zeros(())).shape[0])
+
+    # -- contract -------------------------------------------------------------------------
+    @property
+    def observation_size(self) -> int:
+        return self._obs_size
+
+    @property
+    def action_size(self) -> int:
+        return int(self._scene.mj_model.nu)
+
+    @property
+    def backend(self) -> str:
+        return "mjx"
+
+    @property
+    def config(self):
+        return self._cfg
+
+    @property
+    def scene(self) -> Scene:
+        return self._scene
+
+    def reset(self, rng: jax.Array) -> State:
+        """Sample an objective with the paper's heuristics and start the episode."""
+        rng, key = jax.random.split(rng)
+        objective = sample_objective(key, self._object, self._cfg, self._table_top)
+        return self.reset_to(rng, objective)
+
+    def reset_to(self, rng: jax.Array, objective: Objective) -> State:
+        """Start an episode for a given objective: wrist 30 cm back along the heading, open
+        pose, object at rest."""
+        m, obj, idx = self._mjx_model, self._object, self._index
+        frame = rot.heading_roll_frame(objective.heading, objective.roll)
+        wrist_pos = (
+            objective.midpoint - self._cfg.start_distance * objective.heading
+            - frame @ jnp.asarray(self._mid_local)
+        )
+        wrist = jnp.concatenate([wrist_pos, euler_xyz(frame)])
+        qpos = jnp.asarray(self._qpos0).at[np.asarray(idx.wrist_qpos_adr)].set(wrist)
+        o = idx.object_qpos_adr
+        qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)
+        ctrl = jnp.asarray(self._ctrl0).at[self._wrist_act].set(wrist)
+        data = mjx.make_data(m).replace(qpos=qpos, ctrl=ctrl)
+        data = mjx.forward(m, data)
+        info = dict(
+            objective=objective,
+            targets=ctrl,
+            residual=jnp.zeros(6),
+            wrist0=wrist,
+            t=jnp.zeros((), jnp.int32),
+            rng=rng,
+        )
+        f = self._features(data, objective)
+        obs = self._observe(f, jnp.zeros(()))
+        reward, terms = self._reward(f)
+        metrics = self._metrics(f, terms)
+        return State(data, obs, jnp.zeros(()), jnp.zeros(()), metrics, info)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        """One control step: residual targets + guidance, 4 physics steps, features, reward."""
+        cfg, idx, info = self._cfg, self._index, state.info
+        m, data = self._mjx_model, state.pipeline_state
+        a = jnp.clip(action, -1.0, 1.0)
+        objective = info["objective"]
+        t = info["t"] + 1
+
+        # Lift: the midpoint target rises after grasp + hold (evaluation only).
+        t0 = cfg.grasp_steps + cfg.hold_steps
+        lift = cfg.lift_height * jnp.clip((t - t0) / max(cfg.lift_steps, 1), 0.0, 1.0)
+        lift = jnp.where(cfg.lift_steps > 0, lift, 0.0)
+        goal = objective._replace(midpoint=objective.midpoint + jnp.array([0.0, 0.0, 1.0]) * lift)
+
+        # Fingers: residual PD targets.
+        fa = a[self._finger_act]
+        lo, hi = self._finger_range[:, 0], self._finger_range[:, 1]
+        finger = jnp.clip(info["targets"][self._finger_act] + fa * cfg.action_std_finger, lo, hi)
+
+        # Wrist: accumulated residual + objective-driven guidance.
+        wrist_q = data.qpos[np.asarray(idx.wrist_qpos_adr)]
+        cap = cfg.residual_limit if cfg.guidance else 2.0
+        residual = jnp.clip(info["residual"] + a[self._wrist_act] * cfg.action_std_wrist, -cap, cap)
+        if cfg.guidance:
+            wrist = wrist_q + self._guidance(data, goal) + residual
+        else:
+            wrist = info["wrist0"] + residual + jnp.array([0, 0, 1.0, 0, 0, 0]) * lift
+        wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])
+        ctrl = data.ctrl.at[self._finger_act].set(finger).at[self._wrist_act].set(wrist)
+
+        data = self._physics(m, data.replace(ctrl=ctrl), state.pipeline_state)
+        f = self._features(data, goal)
+        reward, terms = self._reward(f)
+        unstable = f.unstable > 0
+        displaced = (cfg.phase == "free") & (f.displacement > cfg.displacement_limit)
+        done = (unstable | displaced).astype(jnp.float32)
+        progress = jnp.clip((t - t0) / max(cfg.lift_steps, 1), 0.0, 1.0)
+        obs = jnp.where(unstable, 0.0, self._observe(f, progress))
+        reward = jnp.where(unstable, 0.0, reward)
+        metrics = self._metrics(f, terms)
+        info = dict(info, targets=ctrl, residual=residual, t=t)
+        return state.replace(
+            pipeline_state=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info
+        )
+
+    # -- pieces ---------------------------------------------------------------------------
+    def _physics(self, m: mjx.Model, data: mjx.Data, start: mjx.Data) -> mjx.Data:
+        """``n_substeps`` MJX steps; in phase `fixed` the object is held at its start pose."""
+        o, v = self._index.object_qpos_adr, self._index.object_dof_adr
+        hold = self._cfg.phase == "fixed"
+        obj_q = start.qpos[o : o + 7]
+
+        def sub(d, _):
+            d = mjx.step(m, d)
+            if hold:
+                d = d.replace(qpos=d.qpos.at[o : o + 7].set(obj_q), qvel=d.qvel.at[v : v + 6].set(0))
+            return d, None
+
+        data, _ = jax.lax.scan(sub, data, None, length=self._n_substeps)
+        return data
+
+    def _guidance(self, data: mjx.Data, goal: Objective) -> jax.Array:
+        """Wrist PD-target bias toward the objective: ``(6,)`` (slides, hinges).
+
+        Translation: target minus current midpoint (the slides are world-aligned). Rotation:
+        the rotation vector from the current to the target hand frame, mapped to the hinge
+        chain through its world axes (damped least squares), each part step-limited.
+        """
+        cfg = self._cfg
+        mid = data.site_xpos[np.asarray(self._index.midpoint_site_ids)].mean(0)
+        dpos = goal.midpoint - mid
+        dpos = dpos * jnp.minimum(1.0, cfg.guidance_pos_step / (jnp.linalg.norm(dpos) + 1e-9))
+        frame = data.xmat[self._maps.wrist_body]
+        target = rot.heading_roll_frame(goal.heading, goal.roll)
+        err = rot.mat_to_rotvec(target @ frame.T)  # world frame
+        axes = data.xaxis[np.asarray(self._maps.wrist_hinge_jnt)].T  # (3, 3) columns
+        dq = jnp.linalg.solve(axes.T @ axes + 1e-3 * jnp.eye(3), axes.T @ err)
+        dq = dq * jnp.minimum(1.0, cfg.guidance_rot_step / (jnp.linalg.norm(dq) + 1e-9))
+        return jnp.concatenate([dpos, dq])
+
+    def _features(self, data: mjx.Data, objective: Objective) -> Features:
+        return compute_features(
+            self._mjx_model,
+            data,
+            self._index,
+            self._maps,
+            self._object,
+            objective,
+            self._cfg.max_velocity,
+        )
+
+    def _reward(self, f: Features) -> tuple[jax.Array, dict[str, jax.Array]]:
+        anatomy = anatomy_cost(f.finger_q, self._twist, self._abduction) if self._anatomy else 0.0
+        terms = reward_terms(
+            f, self._object.mass, jnp.asarray(self._maps.fingertip_link), self._cfg,
+            jnp.asarray(anatomy)
+        )
+        scales = self._cfg.reward.scales
+        scaled = {k: v * scales[k] for k, v in terms.items()}
+        return sum(scaled.values()), scaled
+
+    def _observe(self, f: Features, lift_progress: jax.Array) -> jax.Array:
+        """Observation vector (hand frame for vectors)."""
+        r = f.hand_frame.T  # world -> hand frame
+        weight = self._object.mass * 9.81
+        dist_on = 1.0 if self._cfg.distance_features else 0.0
+        parts = [
+            f.finger_q,  # J
+            f.tracking_error,  # U
+            f.wrist_vel,  # 6
+            (r @ f.object_vel[:3]),  # 3
+            (r @ f.object_vel[3:]),  # 3
+            f.contact_graspable,  # L
+            f.contact_non_graspable,  # L
+            jnp.tanh(f.force_graspable / (weight + 1e-6)),  # L
+            jnp.tanh(f.force_non_graspable / (weight + 1e-6)),  # L
+            r @ f.heading_error,  # 3
+            jnp.array([jnp.sin(f.roll_error), jnp.cos(f.roll_error)]),  # 2
+            r @ f.midpoint_error,  # 3
+            dist_on * (f.to_graspable @ r.T).ravel(),  # 3 * L
+            dist_on * (f.to_non_graspable @ r.T).ravel(),  # 3 * L
+            jnp.atleast_1d(lift_progress),  # 1
+        ]
+        return jnp.concatenate(parts)
+
+    def _metrics(self, f: Features, terms: dict[str, jax.Array]) -> dict[str, jax.Array]:
+        cfg = self._cfg
+        contacts = f.contact_graspable.sum() + f.contact_non_graspable.sum()
+        held = contacts > 0
+        success = (
+            (f.lift > cfg.success_lift)
+            & (jnp.linalg.norm(f.midpoint_error) < cfg.success_midpoint)
+            & held
+        )
+        out = {f"reward/{k}": v for k, v in terms.items()}
+        out.update(
+            success=success.astype(jnp.float32),
+            midpoint_error_cm=100.0 * jnp.linalg.norm(f.midpoint_error),
+            heading_error_rad=f.heading_angle,
+            heading_chord=jnp.linalg.norm(f.heading_error),
+            rotation_error_rad=jnp.abs(f.roll_error),
+            contact_ratio=jnp.where(held, f.contact_graspable.sum() / jnp.maximum(contacts, 1), 0),
+            n_contacts=contacts,
+            lift=f.lift,
+            unstable=f.unstable,
+        )
+        return out
+
+    def _dummy_features(self) -> Features:
+        idx = self._index
+        n_l, n_j, n_u = len(idx.link_body_ids), len(idx.finger_qpos_adr), self.action_size
+        z = jnp.zeros
+        return Features(
+            z(n_j), z(n_u), z(6), z(3), z(4), z(6), z((n_l, 3)), jnp.eye(3), z(3),
+            z(n_l), z(n_l), z(n_l), z(n_l), z((n_l, 3)), z((n_l, 3)), z(3), z(()), z(()),
+            z(3), z(()), z(()), z(()), z(()),
+        )

@@ -1,0 +1,67 @@
+"""Reward terms of GraspXL as pure functions of `Features` (one world).
+
+Every term is returned unscaled in a dict; the env multiplies by ``cfg.reward.scales`` and logs
+each as ``metrics["reward/<name>"]``. Signs live in the scales (penalties have negative scales).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from graspxl_jax.env.features import Features
+
+GRAVITY = 9.81
+
+
+def anatomy_cost(finger_q: jax.Array, twist_mask: jax.Array, abduction_mask: jax.Array):
+    """Our anatomy prior for the human hand: penalise twist and abduction magnitudes.
+
+    A human finger barely twists about its bone and abducts only a little; squared angles of
+    those DoFs (masks ``(J,)``) keep poses natural. Not the original's term (that one is MANO-
+    specific); see docs/design.md.
+    """
+    return (twist_mask * finger_q**2).sum() + 0.25 * (abduction_mask * finger_q**2).sum()
+
+
+def reward_terms(
+    f: Features,
+    mass: jax.Array,
+    fingertip_link: jax.Array,
+    cfg,
+    anatomy: jax.Array,
+) -> dict[str, jax.Array]:
+    """Unscaled reward terms for one step.
+
+    Args:
+      f: the step's features.
+      mass: ``()`` object mass (kg): forces are capped at ``cfg.force_cap`` x its weight.
+      fingertip_link: ``(L,)`` bool: fingertip links weigh ``cfg.fingertip_weight`` in the
+        distance terms.
+      cfg: env config.
+      anatomy: ``()`` anatomy cost (0 for robot hands).
+    """
+    cap = cfg.force_cap * mass * GRAVITY
+    w = jnp.where(fingertip_link, cfg.fingertip_weight, 1.0)
+    w = w / w.sum()
+    clip = cfg.distance_clip
+    d_g = jnp.minimum(jnp.linalg.norm(f.to_graspable, axis=-1), clip)
+    d_n = jnp.minimum(jnp.linalg.norm(f.to_non_graspable, axis=-1), clip)
+    n_links = f.contact_graspable.shape[0]
+    return dict(
+        contact_graspable=f.contact_graspable.sum() / n_links,
+        contact_non_graspable=f.contact_non_graspable.sum() / n_links,
+        force_graspable=(f.contact_graspable * jnp.minimum(f.force_graspable, cap)).sum()
+        / (cap * n_links),
+        force_non_graspable=(f.contact_non_graspable * jnp.minimum(f.force_non_graspable, cap)).sum()
+        / (cap * n_links),
+        distance_graspable=(w * d_g**2).sum() / clip**2,
+        distance_non_graspable=(w * d_n**2).sum() / clip**2,
+        heading=(f.heading_error**2).sum(),
+        rotation=f.roll_error**2,
+        midpoint=(f.midpoint_error**2).sum(),
+        hand_velocity=(f.wrist_vel**2).sum(),
+        object_velocity=(f.object_vel**2).sum(),
+        anatomy=anatomy,
+        displacement=(f.displacement > cfg.displacement_limit).astype(jnp.float32),
+    )

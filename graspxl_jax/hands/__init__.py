@@ -4,6 +4,7 @@
 >>> model = hand.spec.compile()          # doctest: +SKIP
 """
 
+from graspxl_jax.hands.registry import HANDS, Hand, hand_names, hand_spec, load_hand
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_BODY, WRIST_JOINTS, HandSpec, mount_on_wrist
 
 __all__ = [

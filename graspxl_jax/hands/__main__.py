@@ -14,6 +14,8 @@ from graspxl_jax.errors import HandError
 from graspxl_jax.hands.registry import HANDS, load_hand
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS
 
+_DOF = {0: 6, 1: 3, 2: 1, 3: 1}  # free, ball, slide, hinge
+
 
 def describe(name: str) -> dict:
     """One row of the hand table: DoF, actuators, links and collision geoms of a hand."""
@@ -35,7 +37,7 @@ def describe(name: str) -> dict:
     ]
     return dict(
         name=name,
-        finger_dof=sum(int(model.jnt_dofnum[j]) for j in finger_joints),
+        finger_dof=sum(_DOF[int(model.jnt_type[j])] for j in finger_joints),
         wrist_dof=len(wrist),
         n_actuators=int(model.nu),
         finger_actuators=int(model.nu) - len(wrist_act),

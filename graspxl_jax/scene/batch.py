@@ -181,7 +181,7 @@ def build_object_batch(
     unread = _unread_static(scenes[0].mjx_model)
     models = [
         s.mjx_model.tree_replace({**unread, "_impl.mesh_convex": tuple(p)})
-        for s, p in zip(scenes, padded)
+        for s, p in zip(scenes, padded, strict=True)
     ]
     for k, m in enumerate(models[1:], start=1):
         diff = _static_diff(models[0], m)
@@ -193,7 +193,7 @@ def build_object_batch(
     leaves = [jax.tree.leaves(m) for m in models]
     treedef = jax.tree.structure(models[0])
     stacked, axes = [], []
-    for column in zip(*leaves):
+    for column in zip(*leaves, strict=True):
         first = np.asarray(column[0])
         if all(np.array_equal(first, np.asarray(x)) for x in column[1:]):
             stacked.append(column[0])

@@ -22,17 +22,18 @@ from graspxl_jax.errors import SceneError
 from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.scene.build import Scene
 
-# Static fields MJX's jax step never reads: the raw mesh data (put_model turns it into
-# `_impl.mesh_convex`, which is batched; only `mjx.ray` reads it) and the height-field copy of
-# geom_rbound (no height fields here). Every world gets object 0's values of these.
-# `_sizes` (the MjModel size list) is a leaf but is read by no jax-impl function either.
-_UNREAD_STATIC = ("_impl.geom_rbound_hfield",)
-
 
 def _unread_static(m: mjx.Model) -> dict[str, object]:
+    """Object-dependent model fields that MJX's jax step never reads, keyed for `tree_replace`.
+
+    They are the raw mesh data (``mesh_*``, ``nmesh*``: put_model turns it into
+    ``_impl.mesh_convex``, which is batched; only ``mjx.ray`` reads the raw data), the MjModel
+    size list ``_sizes``, and ``_impl.geom_rbound_hfield`` (height fields only; none here).
+    Every world gets object 0's values of these, so they cannot split the static structure.
+    """
     names = [f.name for f in dataclasses.fields(m) if f.name.startswith(("mesh_", "nmesh"))]
-    out = {n: getattr(m, n) for n in names + ["_sizes"] if n != "nmesh"}
-    out.update({n: getattr(m._impl, n.split(".")[1]) for n in _UNREAD_STATIC})
+    out = {n: getattr(m, n) for n in [*names, "_sizes"] if n != "nmesh"}
+    out["_impl.geom_rbound_hfield"] = m._impl.geom_rbound_hfield
     return out
 
 

@@ -1,0 +1,109 @@
+"""``python -m graspxl_jax.objects prepare SRC... --out DIR``: assets and a manifest."""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import pathlib
+import sys
+import time
+
+from tqdm import tqdm
+
+from graspxl_jax.objects.areas import parse_selector
+from graspxl_jax.objects.cache import save_atomic
+from graspxl_jax.objects.config import ObjectConfig
+from graspxl_jax.objects.parallel import LOCAL_RAY, run_prepare
+from graspxl_jax.objects.sources import expand_sources
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser."""
+    parser = argparse.ArgumentParser(prog="python -m graspxl_jax.objects")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("prepare", help="turn meshes / URDFs / procedural names into assets")
+    p.add_argument("src", nargs="+", help="files, folders, .txt lists or procedural:<name>")
+    p.add_argument("--out", required=True, type=pathlib.Path, help="output folder")
+    p.add_argument("--scale", default="keep", help="keep | FACTOR | objaverse[:small|medium|large]")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL_RAY,
+        default=None,
+        metavar="ADDRESS",
+        help="run as Ray tasks: a local Ray, or the cluster at ADDRESS",
+    )
+    p.add_argument("--graspable", default=None, help="JSON selector (text or .json file)")
+    p.add_argument("--pieces", type=int, default=ObjectConfig.max_pieces, help="piece budget P")
+    p.add_argument(
+        "--vertices", type=int, default=ObjectConfig.max_hull_vertices, help="hull vertex cap V"
+    )
+    p.add_argument("--no-filter", action="store_true", help="skip the paper's size filter")
+    p.add_argument("--cache-dir", default=None, help="cache root (default $GRASPXL_CACHE)")
+    p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def prepare_command(args: argparse.Namespace) -> dict:
+    """Run ``prepare``; write ``manifest.jsonl``, ``summary.json`` and ``assets/``.
+
+    Returns:
+      The summary: counts per status, seconds, cache hits.
+    """
+    config = ObjectConfig(
+        scale=args.scale,
+        max_pieces=args.pieces,
+        max_hull_vertices=args.vertices,
+        apply_filter=not args.no_filter,
+    )
+    selector = parse_selector(args.graspable)
+    sources = expand_sources(args.src)
+    out: pathlib.Path = args.out
+    (out / "assets").mkdir(parents=True, exist_ok=True)
+    lines: list[dict | None] = [None] * len(sources)
+    counts, cached, start = collections.Counter(), 0, time.perf_counter()
+    bar = tqdm(total=len(sources), unit="obj", desc="prepare", disable=args.quiet)
+    with open(out / "manifest.partial.jsonl", "w") as partial:
+        for i, result in run_prepare(
+            sources,
+            config,
+            graspable=selector,
+            cache_dir=args.cache_dir,
+            use_cache=not args.no_cache,
+            jobs=args.jobs,
+            ray_address=args.ray,
+        ):
+            if result.asset is not None:
+                save_atomic(result.asset, out / result.line["asset"])
+            lines[i] = result.line
+            partial.write(json.dumps(result.line) + "\n")
+            partial.flush()
+            counts[result.line["status"]] += 1
+            cached += result.cached
+            bar.update()
+            bar.set_postfix(counts, refresh=False)
+    bar.close()
+    with open(out / "manifest.jsonl", "w") as f:
+        f.writelines(json.dumps(line) + "\n" for line in lines)
+    (out / "manifest.partial.jsonl").unlink()
+    summary = dict(
+        inputs=len(sources),
+        **{k: counts[k] for k in ("ok", "filtered", "failed")},
+        cache_hits=cached,
+        seconds=round(time.perf_counter() - start, 2),
+        backend="ray" if args.ray is not None else f"pool x{args.jobs}",
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; exit status 0 when every input got a manifest line."""
+    args = build_parser().parse_args(argv)
+    summary = prepare_command(args)
+    print(json.dumps(summary), file=sys.stderr)
+    return 0

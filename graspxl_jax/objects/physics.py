@@ -1,0 +1,178 @@
+"""Solid volume, mass, inertia and decomposition fidelity, robust to non-watertight meshes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import trimesh
+
+from graspxl_jax.objects.errors import ObjectError
+
+
+@dataclasses.dataclass(frozen=True)
+class MassProperties:
+    """Rigid-body properties of a solid of uniform density.
+
+    Attributes:
+      mass: kg.
+      com: ``(3,)`` centre of mass in the mesh frame.
+      inertia: ``(3,)`` principal moments (kg m^2) about ``com``.
+      inertia_quat: ``(4,)`` w,x,y,z rotation from the mesh frame to the principal axes.
+      volume: m^3.
+      method: which solid gave them: ``mesh``, ``union_of_parts``, ``union_of_pieces`` or
+        ``convex_hull``.
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    inertia_quat: np.ndarray
+    volume: float
+    method: str
+
+
+def reference_solid(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, str]:
+    """The solid a mesh stands for, and how it was found.
+
+    A watertight, consistently wound mesh is its own solid (its separately closed parts are
+    united first, so that overlaps count once); any other mesh stands for its convex hull.
+
+    Args:
+      mesh: triangles in metres.
+
+    Returns:
+      ``(solid, method)`` with method ``mesh``, ``union_of_parts`` or ``convex_hull``.
+
+    Raises:
+      ObjectError: ``flat_mesh`` when even the convex hull has (almost) no volume.
+    """
+    size = float(np.max(mesh.extents))
+    try:
+        hull = mesh.convex_hull
+        hull_ok = hull.volume > 1e-6 * size**3
+    except Exception:  # qhull fails on coplanar input
+        hull_ok = False
+    if not hull_ok:
+        raise ObjectError(
+            "flat_mesh", f"the mesh has no volume (flat or a line); extents {mesh.extents} m"
+        )
+    if mesh.is_watertight and mesh.is_winding_consistent:
+        solid = mesh.copy()
+        if solid.volume < 0:
+            solid.invert()
+        bodies = solid.split(only_watertight=False)
+        if len(bodies) > 1 and all(b.volume > 0 for b in bodies):
+            try:
+                union = trimesh.boolean.union(bodies, engine="manifold")
+                if union.is_volume:
+                    return union, "union_of_parts"
+            except Exception:  # manifold rejects some inputs; the mesh itself still works
+                pass
+        if solid.volume > 1e-6 * size**3:
+            return solid, "mesh"
+    return hull, "convex_hull"
+
+
+def close_holes(mesh: trimesh.Trimesh, face_part: np.ndarray):
+    """Close the boundary loops of a manifold mesh with triangle fans around their centroids.
+
+    Args:
+      mesh: consistently wound triangles.
+      face_part: ``(m,)`` part per face; a fan takes the part of the face along its hole.
+
+    Returns:
+      ``(closed_mesh, closed_face_part)`` with the original faces first, or None when the mesh
+      has edges shared by more than two faces or stays open.
+    """
+    faces = np.asarray(mesh.faces)
+    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, inverse, counts = np.unique(
+        np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True
+    )
+    if counts.max() > 2:
+        return None
+    boundary = np.flatnonzero(counts[inverse.reshape(-1)] == 1)
+    if len(boundary) == 0:
+        return mesh, face_part
+    nxt: dict[int, list] = {}  # boundary vertex -> outgoing boundary edges (b, face)
+    for e in boundary:
+        a, b = directed[e]
+        nxt.setdefault(a, []).append((b, e // 3))
+    vertices, new_faces, new_parts = list(mesh.vertices), [], []
+    while nxt:
+        start = next(iter(nxt))
+        loop, a = [], start
+        while a in nxt:
+            b, face = nxt[a].pop()
+            if not nxt[a]:
+                del nxt[a]
+            loop.append((a, b, face))
+            a = b
+            if a == start:
+                break
+        if a != start:
+            return None
+        centre = len(vertices)
+        vertices.append(np.mean([mesh.vertices[a] for a, _, _ in loop], axis=0))
+        new_faces += [[b, a, centre] for a, b, _ in loop]  # reversed edges keep the winding
+        new_parts += [face_part[loop[0][2]]] * len(loop)
+    closed = trimesh.Trimesh(
+        np.asarray(vertices), np.concatenate([faces, new_faces]), process=False
+    )
+    if not (closed.is_watertight and closed.is_winding_consistent):
+        return None
+    return closed, np.concatenate([face_part, new_parts])
+
+
+def union_of_pieces(pieces: list[np.ndarray]) -> trimesh.Trimesh:
+    """One solid: the boolean union of the convex hulls of ``pieces`` (each ``(k_i, 3)``)."""
+    hulls = [trimesh.Trimesh(p).convex_hull for p in pieces]
+    if len(hulls) == 1:
+        return hulls[0]
+    try:
+        union = trimesh.boolean.union(hulls, engine="manifold")
+        if union.is_volume:
+            return union
+    except Exception:  # fall back to one hull rather than fail the object
+        pass
+    return trimesh.Trimesh(np.concatenate(pieces)).convex_hull
+
+
+def mass_properties(solid: trimesh.Trimesh, density: float, method: str) -> MassProperties:
+    """Mass, centre of mass and principal inertia of a closed solid of uniform ``density``.
+
+    Args:
+      solid: a closed, outward-wound mesh (metres).
+      density: kg/m^3.
+      method: label stored in the result.
+    """
+    volume = float(solid.volume)
+    tensor = density * np.asarray(solid.moment_inertia, np.float64)  # about the COM
+    moments, axes = np.linalg.eigh(tensor)
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.flatten())
+    return MassProperties(
+        mass=density * volume,
+        com=np.asarray(solid.center_mass, np.float64),
+        inertia=np.maximum(moments, 0.0),
+        inertia_quat=quat,
+        volume=volume,
+        method=method,
+    )
+
+
+def fidelity(pieces_solid: trimesh.Trimesh, reference: trimesh.Trimesh) -> float:
+    """Intersection over union of the pieces' solid and the reference solid (1 = exact).
+
+    Returns NaN when the boolean fails.
+    """
+    try:
+        inter = trimesh.boolean.intersection([pieces_solid, reference], engine="manifold")
+        i = float(inter.volume) if len(inter.faces) else 0.0
+    except Exception:  # report, never fail an object on a metric
+        return float("nan")
+    return i / (pieces_solid.volume + reference.volume - i)

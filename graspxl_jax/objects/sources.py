@@ -1,0 +1,78 @@
+"""Turn command-line SRC arguments (files, folders, list files, procedural names) into inputs."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+import xml.etree.ElementTree as ET
+
+from graspxl_jax.objects.load import MESH_SUFFIXES
+from graspxl_jax.objects.procedural import PROCEDURAL_PREFIX
+
+
+def expand_sources(srcs: list[str]) -> list[str]:
+    """List the inputs named by ``srcs``, in a stable order.
+
+    Rules: a ``procedural:<family>-<seed>`` name passes through; a ``.txt`` file lists one SRC
+    per line (``#`` comments, paths relative to the file); any other file is one input. A folder
+    is searched recursively: every ``.urdf`` is one input and the meshes it references are not
+    inputs of their own; in a folder holding a mesh named ``model.*`` (the scanned-object
+    layout, e.g. Google Scanned Objects) only that mesh is taken; otherwise every mesh file
+    (``.obj .stl .ply .off .glb .gltf``) is an input. Duplicates are dropped.
+
+    Args:
+      srcs: command-line arguments.
+
+    Returns:
+      Sources as strings. A missing path is kept, so that it gets its own ``failed`` line.
+    """
+    out: list[str] = []
+    for src in srcs:
+        path = pathlib.Path(src)
+        if src.startswith(PROCEDURAL_PREFIX) or not path.is_dir():
+            if path.suffix == ".txt" and path.is_file():
+                lines = [ln.split("#")[0].strip() for ln in path.read_text().splitlines()]
+                out += expand_sources(
+                    [
+                        ln if ln.startswith(PROCEDURAL_PREFIX) else str(path.parent / ln)
+                        for ln in lines
+                        if ln
+                    ]
+                )
+            else:
+                out.append(src)
+            continue
+        out += _scan_folder(path)
+    return list(dict.fromkeys(out))
+
+
+def _scan_folder(root: pathlib.Path) -> list[str]:
+    urdfs, meshes_by_dir = [], {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames.sort()
+        for name in sorted(filenames):
+            p = pathlib.Path(dirpath) / name
+            if p.suffix.lower() == ".urdf":
+                urdfs.append(p)
+            elif p.suffix.lower() in MESH_SUFFIXES:
+                meshes_by_dir.setdefault(p.parent, []).append(p)
+    referenced = {ref.resolve() for u in urdfs for ref in _urdf_mesh_refs(u)}
+    out = [str(u) for u in urdfs]
+    for _, meshes in sorted(meshes_by_dir.items()):
+        meshes = [m for m in meshes if m.resolve() not in referenced]
+        models = [m for m in meshes if m.stem == "model"]
+        out += [str(m) for m in (models or meshes)]
+    return sorted(out)
+
+
+def _urdf_mesh_refs(urdf: pathlib.Path) -> list[pathlib.Path]:
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return []
+    refs = []
+    for m in root.iter("mesh"):
+        rel = re.sub(r"^(package|file)://", "", m.get("filename", ""))
+        refs += [urdf.parent / rel, urdf.parent / pathlib.Path(rel).name]
+    return refs

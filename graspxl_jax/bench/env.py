@@ -1,0 +1,192 @@
+"""Env throughput: control and physics steps per second for a batch of mixed objects.
+
+``python -m graspxl_jax.bench env --hand mano --objects 16 --batch 1024 --json``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.hands import hand_spec
+from graspxl_jax.objects.asset import ObjectAsset
+from graspxl_jax.scene.build import SceneConfig, build_scene
+
+
+def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0):
+    """K convex-piece objects (1..P pieces of <= V hull vertices each), no coacd needed.
+
+    Each piece is the hull of random points in a box 2-5 cm wide; pieces are stacked along z,
+    so object sizes vary from 3 to ~20 cm. Mass and inertia are those of the pieces' boxes at
+    500 kg/m^3 (approximate, fine for throughput).
+    """
+    rng = np.random.default_rng(seed)
+    assets = []
+    for i in range(k):
+        p = 1 + i % n_pieces
+        pieces, z = [], 0.0
+        for _ in range(p):
+            half = rng.uniform(0.01, 0.025, 3)
+            pts = rng.uniform(-half, half, (200, 3)) + [0, 0, z + half[2]]
+            hull = pts[ConvexHull(pts).vertices]
+            if len(hull) > n_vertices:
+                hull = hull[rng.choice(len(hull), n_vertices, replace=False)]
+            pieces.append(hull)
+            z += 2 * half[2]
+        allv = np.concatenate(pieces)
+        com = allv.mean(0)
+        pieces = tuple((pc - com).astype(np.float32) for pc in pieces)
+        ext = np.ptp(allv, axis=0)
+        mass = 500.0 * float(np.prod(ext)) * 0.6
+        inertia = mass / 12.0 * np.array([ext[1] ** 2 + ext[2] ** 2, ext[0] ** 2 + ext[2] ** 2,
+                                          ext[0] ** 2 + ext[1] ** 2])
+        surf = np.concatenate(pieces)
+        idx = rng.choice(len(surf), 200)
+        pts = surf[idx]
+        normals = pts / np.maximum(np.linalg.norm(pts, axis=1, keepdims=True), 1e-6)
+        assets.append(
+            ObjectAsset(
+                id=f"synthetic-{seed}-{i}",
+                name=f"synthetic_{i}",
+                pieces=pieces,
+                mass=mass,
+                inertia=inertia,
+                inertia_quat=np.array([1.0, 0, 0, 0]),
+                friction=1.0,
+                points=pts.astype(np.float32),
+                normals=normals.astype(np.float32),
+                point_graspable=np.ones(len(pts), bool),
+                piece_graspable=np.ones(p, bool),
+                extents=ext.astype(np.float32),
+            )
+        )
+    return assets
+
+
+def run(
+    hand: str, n_objects: int, batch: int, steps: int, n_pieces: int, repeats: int,
+    profile: bool = False,
+) -> dict:
+    """Build, compile and time ``steps`` control steps of a ``batch``-world env."""
+    t0 = time.perf_counter()
+    info = hand_spec(hand)
+    scene = build_scene(info, info.build(), SceneConfig(n_pieces=n_pieces))
+    env = make_batched_env(scene, synthetic_assets(n_objects, n_pieces), batch, default_config())
+    build_s = time.perf_counter() - t0
+
+    def rollout(state, key):
+        def body(s, k):
+            a = jax.random.uniform(k, (batch, env.action_size), minval=-1.0, maxval=1.0)
+            s = env.step(s, a)
+            return s, s.reward.mean()
+
+        return jax.lax.scan(body, state, jax.random.split(key, steps))
+
+    reset = jax.jit(env.reset)
+    roll = jax.jit(rollout)
+    t0 = time.perf_counter()
+    state = reset(jax.random.PRNGKey(0))
+    state, _ = roll(state, jax.random.PRNGKey(1))
+    jax.block_until_ready(state.obs)
+    compile_s = time.perf_counter() - t0
+    times = []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        state, rew = roll(state, jax.random.PRNGKey(2 + r))
+        jax.block_until_ready(rew)
+        times.append(time.perf_counter() - t0)
+    best = min(times)
+    breakdown = _breakdown(env, state, steps, repeats) if profile else {}
+    dev = jax.devices()[0]
+    stats = dev.memory_stats() or {}
+    substeps = env.unwrapped._n_substeps
+    return dict(
+        hand=hand,
+        device=str(dev.device_kind),
+        platform=dev.platform,
+        batch=batch,
+        objects=n_objects,
+        pieces=n_pieces,
+        steps=steps,
+        build_s=round(build_s, 2),
+        compile_s=round(compile_s, 2),
+        seconds=round(best, 4),
+        control_steps_per_s=round(batch * steps / best, 1),
+        physics_steps_per_s=round(batch * steps * substeps / best, 1),
+        peak_memory_gb=round(stats.get("peak_bytes_in_use", 0) / 2**30, 3),
+        finite=bool(jnp.isfinite(state.obs).all()),
+        unstable_frac=float(state.metrics["unstable"].mean()),
+        **breakdown,
+    )
+
+
+def _timed(fn, *args, repeats: int) -> float:
+    out = fn(*args)
+    jax.block_until_ready(out)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _breakdown(env, state, steps: int, repeats: int) -> dict:
+    """Share of a control step spent in MJX physics and in collision detection alone.
+
+    Times, on the same batch and states, ``steps`` x (substeps x ``mjx.step``) and ``steps`` x
+    (kinematics + collision); the rest of the env step is features, reward and control.
+    """
+    from mujoco import mjx
+
+    batch = env.unwrapped
+    models, axes = env._batch.model_v, env._batch.in_axes
+    substeps = batch._n_substeps
+
+    def physics(d):
+        def body(d, _):
+            return jax.vmap(mjx.step, in_axes=(axes, 0))(models, d), None
+
+        return jax.lax.scan(body, d, None, length=steps * substeps)[0].qpos
+
+    def collision(d):
+        def one(m, d):
+            return mjx.collision(m, mjx.kinematics(m, d))
+
+        def body(d, _):
+            c = jax.vmap(one, in_axes=(axes, 0))(models, d)
+            return d.replace(qpos=d.qpos + 0.0 * c._impl.contact.dist.sum()), None
+
+        return jax.lax.scan(body, d, None, length=steps * substeps)[0].qpos
+
+    d = state.pipeline_state
+    return dict(
+        physics_only_s=round(_timed(jax.jit(physics), d, repeats=repeats), 4),
+        collision_only_s=round(_timed(jax.jit(collision), d, repeats=repeats), 4),
+    )
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m graspxl_jax.bench env", description=__doc__)
+    p.add_argument("--hand", default="mano")
+    p.add_argument("--objects", type=int, default=16)
+    p.add_argument("--batch", type=int, nargs="+", default=[16])
+    p.add_argument("--steps", type=int, default=20, help="control steps per timed rollout")
+    p.add_argument("--pieces", type=int, default=8)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--profile", action="store_true", help="also time physics and collision alone")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    for b in args.batch:
+        row = run(
+            args.hand, args.objects, b, args.steps, args.pieces, args.repeats, args.profile
+        )
+        print(json.dumps(row) if args.json else row, flush=True)
+    return 0

@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 HAND ?= mano
 
-.PHONY: setup test lint format
+.PHONY: setup test lint format bench-objects
 
 setup: $(STAMP)
 
@@ -26,3 +26,6 @@ lint: setup
 format: setup
 	$(BIN)/ruff format graspxl_jax tests bench
 	$(BIN)/ruff check --fix graspxl_jax tests bench
+
+bench-objects: setup
+	$(BIN)/python bench/objects.py

@@ -22,6 +22,14 @@ def test_single_mesh_formats(tmp_path, suffix):
     assert mesh.name == "cube" and len(mesh.digest) == 64
 
 
+def test_gltf_with_separate_buffers(tmp_path):
+    files = trimesh.Scene({"cube": _box()}).export(file_type="gltf")
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    mesh = load_mesh(tmp_path / "model.gltf")
+    np.testing.assert_allclose(np.sort(mesh.extents), [0.04, 0.05, 0.06], atol=1e-6)
+
+
 def test_gltf_scene_keeps_part_names(tmp_path):
     scene = trimesh.Scene({"lid": _box(at=(0, 0, 0.1)), "cup": _box()})
     scene.export(tmp_path / "thing.glb")

@@ -101,6 +101,17 @@ def test_box_and_cylinder_mass_through_prepare(inputs, tmp_path):
     np.testing.assert_allclose(np.sort(box.extents), np.sort(BOX), rtol=1e-5)
 
 
+@pytest.mark.parametrize("scale", ["0.5", "objaverse:large", "objaverse"])
+def test_scale_policies_through_prepare(inputs, tmp_path, scale):
+    a = prepare(inputs / "box.stl", ObjectConfig(scale=scale), cache_dir=tmp_path)
+    if scale == "0.5":
+        np.testing.assert_allclose(np.sort(a.extents), np.sort(BOX) / 2, rtol=1e-5)
+    else:
+        lo, hi = {"large": (0.07, 0.09)}.get(a.meta["size_class"], (0.03, 0.07))
+        assert lo <= a.extents.min() <= hi and a.meta["size_class"]
+    assert a.mass == pytest.approx(1000 * np.prod(a.extents), rel=1e-4)
+
+
 def test_asset_contract(ell_asset, tmp_path):
     a = ell_asset
     config = ObjectConfig()

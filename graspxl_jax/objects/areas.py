@@ -109,7 +109,8 @@ def evaluate_selector(
 def outward_mesh(vertices: np.ndarray, faces: np.ndarray) -> trimesh.Trimesh:
     """A trimesh with consistent, outward winding where it can be found (same face order)."""
     mesh = trimesh.Trimesh(vertices, faces, process=False)
-    trimesh.repair.fix_normals(mesh)
+    with np.errstate(invalid="ignore", divide="ignore"):  # flat meshes fail later, readably
+        trimesh.repair.fix_normals(mesh)
     return mesh
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pathlib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -53,8 +54,19 @@ def run_prepare(
 
 
 def _run_pool(sources, args, jobs) -> Iterator[tuple[int, PrepareResult]]:
-    # spawn: the caller may hold threads (JAX, tqdm) that make fork unsafe.
+    # spawn: the caller may hold threads (JAX, tqdm) that make fork unsafe. One OpenMP thread
+    # per worker (coacd uses OpenMP), as Ray does for its tasks, unless the caller chose.
     context = multiprocessing.get_context("spawn")
+    omp = os.environ.get("OMP_NUM_THREADS")
+    os.environ["OMP_NUM_THREADS"] = omp or "1"
+    try:
+        yield from _pool_loop(sources, args, jobs, context)
+    finally:
+        if omp is None:
+            del os.environ["OMP_NUM_THREADS"]
+
+
+def _pool_loop(sources, args, jobs, context) -> Iterator[tuple[int, PrepareResult]]:
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
         pending, todo = {}, iter(enumerate(sources))
         while True:

@@ -82,12 +82,12 @@ def test_names_resolve(name):
 @per_hand
 def test_collision_geoms_mjx_friendly(name):
     model, _ = compiled(name)
-    allowed = {mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE}
-    allowed |= {mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH}
+    g_ = mujoco.mjtGeom
+    allowed = {int(t) for t in (g_.mjGEOM_CAPSULE, g_.mjGEOM_SPHERE, g_.mjGEOM_BOX, g_.mjGEOM_MESH)}
     for g in range(model.ngeom):
         if not (model.geom_contype[g] or model.geom_conaffinity[g]):
             continue
-        assert model.geom_type[g] in allowed, model.geom(g).name
+        assert int(model.geom_type[g]) in allowed, model.geom(g).name
         if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
             assert model.mesh_vertnum[model.geom_dataid[g]] <= 32
 

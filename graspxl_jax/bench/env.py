@@ -21,7 +21,9 @@ from graspxl_jax.scene.build import SceneConfig, build_scene
 
 
 def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0):
-    """K convex-piece objects (1..P pieces of <= V hull vertices each), no coacd needed.
+    """K convex-piece objects (P, P-1, ..., 1, P, ... pieces of <= V hull vertices), no coacd.
+
+    Object 0 uses all P slots, so a K = 1 batch is the single-object worst case.
 
     Each piece is the hull of random points in a box 2-5 cm wide; pieces are stacked along z,
     so object sizes vary from 3 to ~20 cm. Mass and inertia are those of the pieces' boxes at
@@ -30,7 +32,7 @@ def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0)
     rng = np.random.default_rng(seed)
     assets = []
     for i in range(k):
-        p = 1 + i % n_pieces
+        p = n_pieces - i % n_pieces
         pieces, z = [], 0.0
         for _ in range(p):
             half = rng.uniform(0.01, 0.025, 3)

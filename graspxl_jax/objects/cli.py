@@ -15,6 +15,7 @@ from tqdm import tqdm
 from graspxl_jax.objects.areas import parse_selector
 from graspxl_jax.objects.cache import save_atomic
 from graspxl_jax.objects.config import ObjectConfig
+from graspxl_jax.objects.errors import ObjectError
 from graspxl_jax.objects.parallel import LOCAL_RAY, run_prepare
 from graspxl_jax.objects.sources import expand_sources
 
@@ -103,7 +104,11 @@ def prepare_command(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; exit status 0 when every input got a manifest line."""
-    args = build_parser().parse_args(argv)
-    summary = prepare_command(args)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        summary = prepare_command(args)
+    except (ValueError, ObjectError) as e:  # a bad option, not a bad input
+        parser.error(str(e))
     print(json.dumps(summary), file=sys.stderr)
     return 0

@@ -29,9 +29,11 @@ def quat_to_mat(q: jax.Array) -> jax.Array:
 def mat_to_rotvec(r: jax.Array) -> jax.Array:
     """``(3, 3)`` rotation -> ``(3,)`` axis * angle, angle in [0, pi]."""
     cos = jnp.clip(0.5 * (jnp.trace(r) - 1.0), -1.0, 1.0)
-    angle = jnp.arccos(cos)
     anti = 0.5 * jnp.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    sin = jnp.sin(angle)
+    # |anti| = sin(angle); atan2 keeps the angle accurate in float32 near 0 and pi, where
+    # arccos(cos) is ill-conditioned (a sin of that angle was off by up to 10% near pi).
+    sin = jnp.linalg.norm(anti)
+    angle = jnp.arctan2(sin, cos)
     regular = anti * angle / jnp.maximum(sin, 1e-6)
     # Near pi the antisymmetric part vanishes: the axis is the largest column of R + I.
     sym = r + jnp.eye(3)

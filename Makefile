@@ -29,3 +29,12 @@ format: setup
 
 bench-objects: setup
 	$(BIN)/python bench/objects.py
+
+.PHONY: train plot
+RUN ?=
+
+train: setup
+	$(BIN)/python -m graspxl_jax.train --hand $(HAND)
+
+plot: setup
+	$(BIN)/python -m graspxl_jax.train.plot $(RUN)

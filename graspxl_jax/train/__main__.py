@@ -1,0 +1,100 @@
+"""``python -m graspxl_jax.train --hand H [--objects SRC...] [--steps N] [--set k=v ...]
+[--resume DIR] [--out DIR]``: run the curriculum (phase `fixed`, then `free`) with Brax PPO.
+
+Checkpoints go to ``--out`` (default ``runs/<hand>-<time>``) every chunk; ``--resume DIR``
+continues a run from its latest complete checkpoint with its own settings (any ``--hand``,
+``--objects``, ``--steps`` or ``--set`` given must agree with them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+import time
+
+from graspxl_jax.errors import GraspXLError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The CLI's argument parser."""
+    p = argparse.ArgumentParser(prog="python -m graspxl_jax.train", description=__doc__)
+    p.add_argument("--hand", help="registered hand name, or module:ATTR naming a HandSpec")
+    p.add_argument("--objects", nargs="+", help="list files, procedural names or mesh paths")
+    p.add_argument("--steps", type=int, help="total control steps (both phases)")
+    p.add_argument(
+        "--set",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config overrides, e.g. ppo.learning_rate=3e-4",
+    )
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--out", metavar="DIR", help="run directory of a new run")
+    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _config(args):
+    """The run's config (and object sources) from the CLI, or from the run when resuming."""
+    from graspxl_jax.train.checkpoint import RUN_MANIFEST, read_json
+    from graspxl_jax.train.config import apply_overrides, train_config
+    from graspxl_jax.train.run import DEFAULT_OBJECTS, config_from_dict
+
+    if args.resume:
+        identity = read_json(pathlib.Path(args.resume) / RUN_MANIFEST).get("identity", {})
+        cfg = config_from_dict(identity.get("config", {}))
+        sources = [o["source"] for o in identity.get("objects", [])]
+        if args.hand and args.hand != cfg.hand:
+            raise GraspXLError(f"--hand {args.hand} but the run in {args.resume} is {cfg.hand}")
+        if args.objects:
+            sources = args.objects
+    else:
+        if not args.hand:
+            raise GraspXLError("--hand is required for a new run")
+        cfg = train_config(args.hand)
+        sources = args.objects or list(DEFAULT_OBJECTS)
+    if args.steps is not None:
+        cfg.total_steps = args.steps
+    apply_overrides(cfg, args.set)
+    return cfg, sources
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    import jax
+
+    if not jax.config.jax_compilation_cache_dir:  # chunks and resumed runs reuse compiles
+        cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
+        jax.config.update("jax_compilation_cache_dir", str(cache))
+    from graspxl_jax.train.run import load_objects, train
+
+    try:
+        cfg, sources = _config(args)
+        objects = load_objects(sources, args.object_cache)
+        if args.resume:
+            run_dir = pathlib.Path(args.resume)
+        else:
+            run_dir = pathlib.Path(
+                args.out or f"runs/{cfg.hand.rsplit(':', 1)[-1]}-{time.strftime('%Y%m%d-%H%M%S')}"
+            )
+        manifest = train(
+            cfg, objects, run_dir, resume=bool(args.resume), progress=not args.no_progress
+        )
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(
+        f"{run_dir}: {manifest['steps_done']} / {manifest['total_steps']} steps, "
+        f"{len(manifest['checkpoints'])} checkpoints"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    raise SystemExit(main())

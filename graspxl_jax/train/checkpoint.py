@@ -1,0 +1,178 @@
+"""Checkpoints: Brax's orbax layout plus our manifest, one directory per chunk.
+
+A run directory holds::
+
+    manifest.json                 the run: config, hand, objects, chunk list (rewritten per chunk)
+    checkpoints/<step:012d>/      one per finished chunk, ``step`` = control steps done so far
+        (orbax files)             Brax's params: (normalizer, policy, value)
+        ppo_network_config.json   Brax's network config
+        graspxl_manifest.json     ours: env config, hand, objects with ids, phase, steps, versions
+    tmp/                          where Brax writes a chunk before it is moved (deleted on resume)
+
+A chunk's directory appears in ``checkpoints/`` by one ``os.replace`` once complete, so a
+killed run never leaves a partial checkpoint there.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import pathlib
+import shutil
+from importlib import metadata
+from typing import Any
+
+import flax.serialization
+import jax
+import numpy as np
+from brax.training import networks as brax_networks
+from brax.training.acme import running_statistics, specs
+from brax.training.agents.ppo import networks as ppo_networks
+from orbax import checkpoint as ocp
+
+from graspxl_jax.errors import CheckpointError
+
+RUN_MANIFEST = "manifest.json"
+CHUNK_MANIFEST = "graspxl_manifest.json"
+BRAX_CONFIG = "ppo_network_config.json"
+CHECKPOINTS = "checkpoints"
+TMP = "tmp"
+FORMAT = 1
+_PACKAGES = ("graspxl_jax", "jax", "jaxlib", "brax", "mujoco", "mujoco-mjx", "orbax-checkpoint")
+
+
+def versions() -> dict[str, str]:
+    """Installed versions of the packages a checkpoint depends on."""
+    out = {}
+    for name in _PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+def write_json_atomic(path: pathlib.Path, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` through a temporary file and ``os.replace``."""
+    path = pathlib.Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=1, sort_keys=True)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def read_json(path: pathlib.Path) -> dict:
+    """Read a JSON file, or raise `CheckpointError` naming it."""
+    try:
+        return json.loads(pathlib.Path(path).read_text())
+    except FileNotFoundError:
+        raise CheckpointError(f"missing file {path}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise CheckpointError(f"corrupt file {path}: {e}") from None
+
+
+def network_factory(network_cfg):
+    """Brax's `make_ppo_networks` with our sizes and activation (checkpoint-friendly)."""
+    return functools.partial(
+        ppo_networks.make_ppo_networks,
+        policy_hidden_layer_sizes=tuple(network_cfg.policy_hidden_layer_sizes),
+        value_hidden_layer_sizes=tuple(network_cfg.value_hidden_layer_sizes),
+        activation=brax_networks.ACTIVATION[network_cfg.activation],
+    )
+
+
+def params_template(network_cfg, observation_size: int, action_size: int):
+    """Freshly initialised ``(normalizer, policy, value)`` params: the restore template."""
+    normalize = running_statistics.normalize
+    net = network_factory(network_cfg)(
+        observation_size, action_size, preprocess_observations_fn=normalize
+    )
+    key_p, key_v = jax.random.split(jax.random.PRNGKey(0))
+    obs = specs.Array((observation_size,), np.dtype("float32"))
+    return (
+        running_statistics.init_state(obs),
+        net.policy_network.init(key_p),
+        net.value_network.init(key_v),
+    )
+
+
+def _to_state_dict(tree):
+    """Orbax's restored containers (lists for tuples) as flax state dicts (string keys)."""
+    if isinstance(tree, (list, tuple)):
+        return {str(i): _to_state_dict(v) for i, v in enumerate(tree)}
+    if isinstance(tree, dict):
+        return {k: _to_state_dict(v) for k, v in tree.items()}
+    return tree
+
+
+def load_params(path: pathlib.Path, template):
+    """Restore a checkpoint's params onto ``template`` by name (never by leaf order).
+
+    Raises:
+      CheckpointError: unreadable orbax files or params that do not fit the template.
+    """
+    path = pathlib.Path(path)
+    try:
+        raw = ocp.PyTreeCheckpointer().restore(path.resolve())
+    except Exception as e:  # orbax raises many types for missing or damaged files
+        raise CheckpointError(f"cannot read the params of checkpoint {path}: {e}") from None
+    try:
+        params = flax.serialization.from_state_dict(template, _to_state_dict(raw))
+    except (KeyError, ValueError, TypeError) as e:
+        raise CheckpointError(f"checkpoint {path} does not fit this network: {e}") from None
+    for got, want in zip(jax.tree.leaves(params), jax.tree.leaves(template), strict=True):
+        if np.shape(got) != np.shape(want):
+            raise CheckpointError(
+                f"checkpoint {path} has a parameter of shape {np.shape(got)} where this network "
+                f"has {np.shape(want)} (other hand, observation or network size?)"
+            )
+    return jax.tree.map(lambda g, w: np.asarray(g, dtype=np.asarray(w).dtype), params, template)
+
+
+def chunk_dir(run_dir: pathlib.Path, step: int) -> pathlib.Path:
+    """The checkpoint directory of the chunk that ends at control step ``step``."""
+    return pathlib.Path(run_dir) / CHECKPOINTS / f"{step:012d}"
+
+
+def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manifest: dict):
+    """Move Brax's one step directory under ``brax_dir`` to ``checkpoints/<step>``, with
+    ``manifest`` written inside first, in one ``os.replace``.
+
+    Returns:
+      The committed directory.
+    """
+    found = sorted(p for p in pathlib.Path(brax_dir).iterdir() if p.is_dir())
+    if len(found) != 1:
+        raise CheckpointError(f"expected one Brax checkpoint in {brax_dir}, found {found}")
+    write_json_atomic(found[0] / CHUNK_MANIFEST, manifest)
+    target = chunk_dir(run_dir, step)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(found[0], target)
+    return target
+
+
+def check_chunk(path: pathlib.Path) -> dict:
+    """Check that a committed chunk directory is complete; return its manifest.
+
+    Raises:
+      CheckpointError: a missing directory, manifest, Brax config or orbax data.
+    """
+    path = pathlib.Path(path)
+    if not path.is_dir():
+        raise CheckpointError(f"checkpoint {path} is missing")
+    manifest = read_json(path / CHUNK_MANIFEST)
+    read_json(path / BRAX_CONFIG)
+    if not any(p.name not in (CHUNK_MANIFEST, BRAX_CONFIG) for p in path.iterdir()):
+        raise CheckpointError(f"checkpoint {path} has no orbax params")
+    return manifest
+
+
+def clear_tmp(run_dir: pathlib.Path) -> pathlib.Path:
+    """Delete what a killed chunk left in ``tmp/``; return the (empty) ``tmp/``."""
+    tmp = pathlib.Path(run_dir) / TMP
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    return tmp

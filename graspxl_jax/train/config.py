@@ -1,0 +1,184 @@
+"""Training settings: one `ml_collections.ConfigDict` per hand, with dotted overrides.
+
+Sections: ``ppo`` (keyword arguments of ``brax.training.agents.ppo.train``), ``network`` (the
+policy and value MLPs), ``curriculum`` (how the total steps split into phases and chunks),
+``env`` (the env's settings, less phase and weights), ``reward`` (weights per phase).
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+from collections.abc import Iterable
+
+from ml_collections import config_dict
+
+from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, set_phase
+from graspxl_jax.errors import GraspXLError
+
+# Per-hand deviations from the common settings (dotted keys). Hands whose collision geometry
+# is mostly meshes step slower in MJX, so they get fewer parallel worlds per GPU.
+HAND_OVERRIDES: dict[str, dict[str, object]] = {
+    "faive": {"ppo.num_envs": 2048},
+}
+
+
+def train_config(hand: str) -> config_dict.ConfigDict:
+    """The training settings of ``hand`` (the paper's PPO, sized for thousands of envs).
+
+    Args:
+      hand: a registered hand name, or ``module:ATTR`` naming a `HandSpec`.
+    """
+    cfg = config_dict.ConfigDict()
+    cfg.hand = hand
+    cfg.seed = 0
+    cfg.total_steps = 200_000_000  # control steps over both phases
+    cfg.log_every_steps = 0  # > 0: training-episode metrics mid-chunk (blocks the jit cache)
+
+    cfg.curriculum = config_dict.ConfigDict()
+    cfg.curriculum.fixed_fraction = 0.8  # the original: ~20k phase-1 and ~5k phase-2 iterations
+    cfg.curriculum.chunk_steps = 20_000_000  # one `ppo.train` call and one checkpoint each
+
+    p = cfg.ppo = config_dict.ConfigDict()
+    p.num_envs = 4096
+    p.unroll_length = 32
+    p.batch_size = 512
+    p.num_minibatches = 8
+    p.num_updates_per_batch = 4
+    p.discounting = 0.996
+    p.gae_lambda = 0.95
+    p.clipping_epsilon = 0.2
+    p.learning_rate = 5e-4
+    p.learning_rate_schedule = "ADAPTIVE_KL"
+    p.desired_kl = 0.01
+    p.entropy_cost = 0.0
+    p.max_grad_norm = 0.5
+    p.vf_loss_coefficient = 0.5
+    p.normalize_observations = True
+    p.reward_scaling = 0.1
+    p.action_repeat = 1
+    p.deterministic_eval = True
+
+    cfg.network = config_dict.ConfigDict()
+    cfg.network.policy_hidden_layer_sizes = (128, 128)
+    cfg.network.value_hidden_layer_sizes = (128, 128)
+    cfg.network.activation = "tanh"  # a name in brax.training.networks.ACTIVATION
+
+    env = default_config("fixed").to_dict()
+    del env["phase"], env["reward"]
+    cfg.env = config_dict.ConfigDict(env)
+    cfg.reward = config_dict.ConfigDict({ph: dict(REWARD_SCALES[ph]) for ph in PHASES})
+
+    name = hand.rsplit(":", 1)[-1].lower()
+    apply_overrides(cfg, [f"{k}={v!r}" for k, v in HAND_OVERRIDES.get(name, {}).items()])
+    cfg.lock()
+    return cfg
+
+
+def _parse_value(text: str):
+    """A Python literal (``3e-4``, ``(64, 64)``, ``True``, ``'x'``) or else the raw string."""
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        lowered = text.strip().lower()
+        return {"true": True, "false": False, "none": None}.get(lowered, text)
+
+
+def apply_overrides(cfg: config_dict.ConfigDict, items: Iterable[str]) -> config_dict.ConfigDict:
+    """Apply ``key.sub=value`` overrides in place (type-checked by the ConfigDict).
+
+    Raises:
+      GraspXLError: a malformed item, an unknown key, or a value of the wrong type.
+    """
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise GraspXLError(f"override {item!r} is not of the form key=value")
+        *parents, leaf = key.strip().split(".")
+        node = cfg
+        try:
+            for part in parents:
+                node = node[part]
+            if leaf not in node:
+                raise KeyError(leaf)
+            value = _parse_value(text)
+            if isinstance(value, list):
+                value = tuple(value)
+            node[leaf] = value
+        except KeyError:
+            raise GraspXLError(f"override {item!r}: unknown key {key!r}") from None
+        except TypeError as e:
+            raise GraspXLError(f"override {item!r}: {e}") from None
+    return cfg
+
+
+def env_config(cfg: config_dict.ConfigDict, phase: str) -> config_dict.ConfigDict:
+    """The env's locked config for ``phase``: ``cfg.env`` with that phase's reward weights."""
+    base = default_config("fixed")
+    with base.unlocked():
+        base.update(cfg.env.to_dict())
+    out = set_phase(base, phase)
+    with out.unlocked():
+        out.reward.scales = config_dict.ConfigDict(cfg.reward[phase].to_dict())
+    out.lock()
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Chunk:
+    """One ``ppo.train`` call of the curriculum.
+
+    Attributes:
+      index: position in the run (0-based).
+      phase: env phase (``fixed`` or ``free``).
+      start: control steps done before it.
+      steps: control steps it trains.
+      first_of_phase: the first chunk of its phase (restores from the previous phase).
+    """
+
+    index: int
+    phase: str
+    start: int
+    steps: int
+    first_of_phase: bool
+
+    @property
+    def end(self) -> int:
+        return self.start + self.steps
+
+
+def steps_per_update(cfg: config_dict.ConfigDict) -> int:
+    """Control steps per PPO training step (Brax rounds ``num_timesteps`` up to a multiple)."""
+    p = cfg.ppo
+    return p.batch_size * p.unroll_length * p.num_minibatches * p.action_repeat
+
+
+def plan_chunks(cfg: config_dict.ConfigDict) -> list[Chunk]:
+    """Split ``cfg.total_steps`` into chunks: phase `fixed` first, then phase `free`.
+
+    ``chunk_steps`` is rounded up to a multiple of `steps_per_update` and the total up to a
+    whole number of chunks (both recorded in the manifest); ``fixed_fraction`` of the chunks
+    (rounded, at least one of each phase when there are two or more) go to phase `fixed`.
+
+    Raises:
+      GraspXLError: inconsistent PPO sizes or a non-positive step count.
+    """
+    p = cfg.ppo
+    if (p.batch_size * p.num_minibatches) % p.num_envs:
+        raise GraspXLError(
+            f"ppo.batch_size * ppo.num_minibatches ({p.batch_size * p.num_minibatches}) must be "
+            f"a multiple of ppo.num_envs ({p.num_envs})"
+        )
+    if cfg.total_steps <= 0 or cfg.curriculum.chunk_steps <= 0:
+        raise GraspXLError("total_steps and curriculum.chunk_steps must be positive")
+    unit = steps_per_update(cfg)
+    chunk = unit * math.ceil(cfg.curriculum.chunk_steps / unit)
+    n = math.ceil(cfg.total_steps / chunk)
+    n_fixed = round(n * cfg.curriculum.fixed_fraction)
+    if n >= 2:
+        n_fixed = min(max(n_fixed, 1), n - 1) if 0 < cfg.curriculum.fixed_fraction < 1 else n_fixed
+    phases = ["fixed"] * n_fixed + ["free"] * (n - n_fixed)
+    return [
+        Chunk(i, ph, i * chunk, chunk, i == 0 or phases[i - 1] != ph) for i, ph in enumerate(phases)
+    ]

@@ -1,0 +1,75 @@
+"""``python -m graspxl_jax.train.plot RUN [--out PNG]``: curves of a run's eval metrics.
+
+Three panels over control steps: reward terms (per-step means, and the total), success, and
+the objective errors; a dashed line marks the switch from phase `fixed` to phase `free`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from graspxl_jax.train.log import read_metrics  # noqa: E402
+
+ERRORS = ("midpoint_error_cm", "heading_error_rad", "rotation_error_rad")
+
+
+def plot_run(run_dir: str | pathlib.Path, out: str | pathlib.Path | None = None) -> pathlib.Path:
+    """Write the PNG of a run's curves (default ``RUN/curves.png``); return its path.
+
+    Raises:
+      FileNotFoundError: the run has no eval rows in ``metrics.jsonl`` yet.
+    """
+    run_dir = pathlib.Path(run_dir)
+    rows = [r for r in read_metrics(run_dir) if "per_step/reward" in r]
+    if not rows:
+        raise FileNotFoundError(f"no eval metrics in {run_dir}/metrics.jsonl yet")
+    steps = [r["step"] for r in rows]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    terms = sorted({k for r in rows for k in r if k.startswith("per_step/reward/")})
+    for key in ["per_step/reward", *terms]:
+        axes[0].plot(
+            steps,
+            [r.get(key, float("nan")) for r in rows],
+            label=key.split("/")[-1],
+            lw=2.0 if key == "per_step/reward" else 1.0,
+        )
+    axes[0].set_title("reward per step (eval)")
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[1].plot(steps, [r.get("per_step/success", float("nan")) for r in rows])
+    axes[1].set_title("success (fraction of steps)")
+    for key in ERRORS:
+        axes[2].plot(steps, [r.get(f"per_step/{key}", float("nan")) for r in rows], label=key)
+    axes[2].set_title("objective errors (per-step mean)")
+    axes[2].legend(fontsize=8)
+    switch = next(
+        (r["step"] - r.get("chunk_steps", 0) for r in rows if r.get("phase") == "free"), None
+    )
+    for ax in axes:
+        ax.set_xlabel("control steps")
+        if switch is not None:
+            ax.axvline(switch, ls="--", c="gray")
+    fig.tight_layout()
+    out = pathlib.Path(out) if out else run_dir / "curves.png"
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    p = argparse.ArgumentParser(prog="python -m graspxl_jax.train.plot", description=__doc__)
+    p.add_argument("run", help="run directory (holds metrics.jsonl)")
+    p.add_argument("--out", help="PNG path (default RUN/curves.png)")
+    args = p.parse_args(argv)
+    print(plot_run(args.run, args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,280 @@
+"""The curriculum: chunks of ``brax.training.agents.ppo.train``, one checkpoint each.
+
+`train` runs (or, with ``resume=True``, continues) every chunk of `plan_chunks`: phase `fixed`
+with goal-heavy weights, then phase `free` with grasp-heavy weights. Each chunk is one
+``ppo.train`` call that starts from the previous chunk's params (``restore_params``: the
+observation normaliser, policy and value); the optimizer state (Adam moments, the adaptive
+learning rate) is not carried over, since Brax does not save it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import pathlib
+from collections.abc import Sequence
+
+from brax.training.agents.ppo import train as ppo
+
+from graspxl_jax.env import make_batched_env
+from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
+from graspxl_jax.hands import HandSpec, hand_spec
+from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
+from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.train import checkpoint as ckpt
+from graspxl_jax.train.compat import ensure_device_put_replicated
+from graspxl_jax.train.config import Chunk, env_config, plan_chunks, train_config
+from graspxl_jax.train.log import RunLogger
+from graspxl_jax.train.wrappers import episode_length, wrap_for_training
+
+# One seed of each procedural family of the train split.
+DEFAULT_OBJECTS = tuple(
+    f"procedural:{f}-0000" for f in ("mug", "bottle", "wine_glass", "hammer", "knife", "scissors")
+)
+
+
+def resolve_hand(name: str) -> HandSpec:
+    """A registered hand, or ``package.module:ATTR`` naming a `HandSpec` (a new hand)."""
+    if ":" not in name:
+        return hand_spec(name)
+    module, _, attr = name.partition(":")
+    try:
+        spec = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as e:
+        raise HandError(f"cannot import hand {name!r}: {e}") from None
+    if not isinstance(spec, HandSpec):
+        raise HandError(f"{name!r} is a {type(spec).__name__}, not a HandSpec")
+    return spec
+
+
+def hand_id(spec: HandSpec) -> str:
+    """Content id of a hand: a hash of its bare MJCF."""
+    return hashlib.sha256(spec.build().to_xml().encode()).hexdigest()[:16]
+
+
+def load_objects(
+    sources: Sequence[str], cache_dir: str | pathlib.Path | None = None
+) -> list[tuple[str, ObjectAsset]]:
+    """Prepare (or fetch from the cache) the objects named by ``sources``.
+
+    Args:
+      sources: list files (e.g. under ``objects/``), procedural names or mesh paths.
+      cache_dir: the objects cache (default: the objects pipeline's).
+
+    Returns:
+      ``(source, asset)`` pairs, in `expand_sources` order.
+    """
+    out = []
+    for source in expand_sources(list(sources)):
+        try:
+            out.append((source, prepare(source, cache_dir=cache_dir)))
+        except GraspXLError as e:
+            raise GraspXLError(f"object {source!r} cannot be used for training: {e}") from e
+    if not out:
+        raise GraspXLError(f"no objects in {list(sources)}")
+    return out
+
+
+def _jsonable(x):
+    return json.loads(json.dumps(x))
+
+
+def _diff(a, b, prefix="") -> list[str]:
+    """Dotted keys where two JSON trees differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = sorted(set(a) | set(b))
+        return [d for k in keys for d in _diff(a.get(k), b.get(k), f"{prefix}{k}.")]
+    return [] if a == b else [f"{prefix[:-1]}: {a!r} (checkpoint) vs {b!r} (now)"]
+
+
+def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]) -> dict:
+    """What a checkpoint must match to be resumed: format, hand, objects and config."""
+    return _jsonable(
+        dict(
+            format=ckpt.FORMAT,
+            hand=cfg.hand,
+            hand_id=hand_id(spec),
+            objects=[dict(source=s, id=a.id, name=a.name) for s, a in objects],
+            config=cfg.to_dict(),
+        )
+    )
+
+
+def _completed(run_dir: pathlib.Path, listed: list[str], chunks: list[Chunk]) -> int:
+    """Number of leading chunks with a complete checkpoint; checks none was lost."""
+    done = 0
+    for chunk in chunks:
+        path = ckpt.chunk_dir(run_dir, chunk.end)
+        if not path.exists():
+            break
+        m = ckpt.check_chunk(path)
+        if m.get("chunk") != chunk.index or m.get("phase") != chunk.phase:
+            raise CheckpointError(f"checkpoint {path} is not chunk {chunk.index} of this plan")
+        done += 1
+    lost = [
+        name
+        for name in listed
+        if name not in {ckpt.chunk_dir(run_dir, c.end).name for c in chunks[:done]}
+    ]
+    if lost:
+        raise CheckpointError(f"run {run_dir}: checkpoints {lost} are listed but missing")
+    return done
+
+
+def _ppo_kwargs(cfg) -> dict:
+    p = cfg.ppo.to_dict()
+    deterministic = p.pop("deterministic_eval")
+    return dict(
+        p,
+        num_eval_envs=cfg.ppo.num_envs,  # the eval env is the same WorldBatch
+        deterministic_eval=deterministic,
+        network_factory=ckpt.network_factory(cfg.network),
+        wrap_env_fn=wrap_for_training,
+        num_evals=1,
+        log_training_metrics=cfg.log_every_steps > 0,
+        training_metrics_steps=cfg.log_every_steps or None,
+    )
+
+
+def train(
+    cfg,
+    objects: Sequence[tuple[str, ObjectAsset]],
+    run_dir: str | pathlib.Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+) -> dict:
+    """Run the curriculum into ``run_dir``, or continue it there.
+
+    Args:
+      cfg: `train_config` (with overrides).
+      objects: ``(source, asset)`` pairs, e.g. from `load_objects`.
+      run_dir: the run directory (created).
+      resume: continue from the latest complete checkpoint; the run's hand, objects and config
+        must be those given.
+      progress: show the progress bar.
+
+    Returns:
+      The run manifest (also ``run_dir/manifest.json``).
+
+    Raises:
+      CheckpointError: resuming a missing, corrupt or mismatched run, or starting over one.
+    """
+    ensure_device_put_replicated()
+    run_dir = pathlib.Path(run_dir)
+    spec = resolve_hand(cfg.hand)
+    chunks = plan_chunks(cfg)
+    identity = run_identity(cfg, spec, objects)
+    manifest_path = run_dir / ckpt.RUN_MANIFEST
+    if resume:
+        manifest = ckpt.read_json(manifest_path)
+        diffs = _diff(manifest.get("identity"), identity)
+        if diffs:
+            raise CheckpointError(f"run {run_dir} does not match: " + "; ".join(diffs[:8]))
+        done = _completed(run_dir, manifest.get("checkpoints", []), chunks)
+    else:
+        if manifest_path.exists():
+            raise CheckpointError(f"{run_dir} already holds a run; resume it with --resume")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        done = 0
+    manifest = dict(
+        identity=identity,
+        total_steps=chunks[-1].end,
+        chunk_steps=chunks[0].steps,
+        phases={ph: sum(c.steps for c in chunks if c.phase == ph) for ph in ("fixed", "free")},
+        checkpoints=[ckpt.chunk_dir(run_dir, c.end).name for c in chunks[:done]],
+        steps_done=chunks[done - 1].end if done else 0,
+        versions=ckpt.versions(),
+    )
+    ckpt.write_json_atomic(manifest_path, manifest)
+    if done == len(chunks):
+        return manifest
+
+    assets = [a for _, a in objects]
+    n_pieces = max(len(a.pieces) for a in assets)
+    scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
+    env, env_phase, params = None, None, None
+    logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
+    try:
+        for chunk in chunks[done:]:
+            env_cfg = env_config(cfg, chunk.phase)
+            if env_phase != chunk.phase:
+                env = make_batched_env(scene, assets, cfg.ppo.num_envs, env_cfg)
+                env_phase = chunk.phase
+            if params is None and chunk.index > 0:
+                template = ckpt.params_template(cfg.network, env.observation_size, env.action_size)
+                params = ckpt.load_params(ckpt.chunk_dir(run_dir, chunk.start), template)
+            context = dict(chunk=chunk.index, phase=chunk.phase, chunk_steps=chunk.steps)
+            tmp = ckpt.clear_tmp(run_dir)
+            _, params, metrics = ppo.train(
+                environment=env,
+                num_timesteps=chunk.steps,
+                episode_length=episode_length(env_cfg),
+                seed=cfg.seed + chunk.index,
+                restore_params=params,
+                save_checkpoint_path=str(tmp),
+                progress_fn=lambda step, m, c=chunk, x=context: logger.log(c.start + step, m, **x),
+                **_ppo_kwargs(cfg),
+            )
+            chunk_manifest = dict(
+                identity=identity,
+                chunk=chunk.index,
+                phase=chunk.phase,
+                steps_done=chunk.end,
+                phase_steps_done=sum(
+                    c.steps for c in chunks[: chunk.index + 1] if c.phase == chunk.phase
+                ),
+                total_steps=chunks[-1].end,
+                restored_from=ckpt.chunk_dir(run_dir, chunk.start).name if chunk.index else None,
+                env_config=_jsonable(env_cfg.to_dict()),
+                observation_size=int(env.observation_size),
+                action_size=int(env.action_size),
+                metrics={k: float(v) for k, v in metrics.items()},
+                versions=manifest["versions"],
+            )
+            path = ckpt.commit_chunk(run_dir, tmp, chunk.end, chunk_manifest)
+            manifest["checkpoints"].append(path.name)
+            manifest["steps_done"] = chunk.end
+            ckpt.write_json_atomic(manifest_path, manifest)
+    finally:
+        logger.close()
+    return manifest
+
+
+def _tuples(x):
+    if isinstance(x, dict):
+        return {k: _tuples(v) for k, v in x.items()}
+    return tuple(_tuples(v) for v in x) if isinstance(x, list) else x
+
+
+def config_from_dict(data: dict):
+    """A run's stored config (``manifest.json`` ``identity.config``) as a locked ConfigDict.
+
+    Raises:
+      CheckpointError: the stored config is missing or has keys this version does not know.
+    """
+    if not data.get("hand"):
+        raise CheckpointError("the run manifest holds no config")
+    cfg = train_config(data["hand"])
+    stored = _tuples(data)
+    unknown = _unknown_keys(stored, cfg.to_dict())
+    if unknown:
+        raise CheckpointError(f"the run's config has keys this version lacks: {unknown[:5]}")
+    try:
+        with cfg.unlocked():
+            cfg.update(stored)
+    except (TypeError, KeyError) as e:
+        raise CheckpointError(f"the run's config does not fit this version: {e}") from None
+    return cfg
+
+
+def _unknown_keys(stored: dict, known: dict, prefix: str = "") -> list[str]:
+    """Dotted keys of ``stored`` that ``known`` lacks."""
+    out = []
+    for k, v in stored.items():
+        if k not in known:
+            out.append(prefix + k)
+        elif isinstance(v, dict) and isinstance(known[k], dict):
+            out += _unknown_keys(v, known[k], f"{prefix}{k}.")
+    return out

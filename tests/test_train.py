@@ -1,0 +1,212 @@
+"""Unit tests of the training package that need no PPO compile: the curriculum plan and its
+weights, config overrides, the auto-reset wrapper, the JAX compatibility shim, checkpoints."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from brax.envs.base import Env, State
+from helpers import box_asset
+
+from graspxl_jax.env import REWARD_SCALES
+from graspxl_jax.errors import CheckpointError, GraspXLError
+from graspxl_jax.train import (
+    apply_overrides,
+    env_config,
+    plan_chunks,
+    train,
+    train_config,
+    wrap_for_training,
+)
+from graspxl_jax.train import checkpoint as ckpt
+from graspxl_jax.train.compat import device_put_replicated
+from graspxl_jax.train.config import steps_per_update
+
+pytestmark = pytest.mark.xdist_group("train")
+
+
+def _small(cfg, total, chunk, fraction=0.8):
+    return apply_overrides(
+        cfg,
+        [
+            f"total_steps={total}",
+            f"curriculum.chunk_steps={chunk}",
+            f"curriculum.fixed_fraction={fraction}",
+            "ppo.num_envs=8",
+            "ppo.batch_size=8",
+            "ppo.num_minibatches=2",
+            "ppo.unroll_length=4",
+        ],
+    )
+
+
+def test_curriculum_switches_phase_and_weights():
+    cfg = _small(train_config("mano"), total=640, chunk=64)
+    chunks = plan_chunks(cfg)
+    assert steps_per_update(cfg) == 64
+    assert [c.phase for c in chunks] == ["fixed"] * 8 + ["free"] * 2
+    assert [c.first_of_phase for c in chunks] == [True] + [False] * 7 + [True, False]
+    assert chunks[-1].end == 640 and all(c.steps == 64 for c in chunks)
+    assert [c.start for c in chunks] == [64 * i for i in range(10)]
+    fixed, free = env_config(cfg, "fixed"), env_config(cfg, "free")
+    assert fixed.phase == "fixed" and free.phase == "free"
+    assert fixed.reward.scales.to_dict() == REWARD_SCALES["fixed"]
+    assert free.reward.scales.to_dict() == REWARD_SCALES["free"]
+    # Goal-heavy, then grasp-heavy: objective weights drop, force weights and the object
+    # velocity penalty grow.
+    assert abs(free.reward.scales.heading) < abs(fixed.reward.scales.heading)
+    assert free.reward.scales.force_graspable > fixed.reward.scales.force_graspable
+    assert free.reward.scales.object_velocity < fixed.reward.scales.object_velocity == 0
+    # Env overrides reach both phases; reward overrides only their phase.
+    apply_overrides(cfg, ["env.grasp_steps=7", "reward.free.midpoint=-3"])
+    assert env_config(cfg, "fixed").grasp_steps == env_config(cfg, "free").grasp_steps == 7
+    assert env_config(cfg, "free").reward.scales.midpoint == -3
+    assert env_config(cfg, "fixed").reward.scales.midpoint == REWARD_SCALES["fixed"]["midpoint"]
+
+
+def test_plan_rounds_up_and_keeps_both_phases():
+    cfg = _small(train_config("mano"), total=100, chunk=50)  # chunk -> 64, total -> 128
+    assert [(c.phase, c.steps) for c in plan_chunks(cfg)] == [("fixed", 64), ("free", 64)]
+    one = _small(train_config("mano"), total=64, chunk=64, fraction=1.0)
+    assert [c.phase for c in plan_chunks(one)] == ["fixed"]
+    with pytest.raises(GraspXLError, match="multiple of ppo.num_envs"):
+        plan_chunks(apply_overrides(train_config("mano"), ["ppo.num_envs=3"]))
+
+
+def test_overrides_are_typed_and_checked():
+    cfg = train_config("shadow")
+    apply_overrides(
+        cfg,
+        [
+            "ppo.learning_rate=3e-4",
+            "network.policy_hidden_layer_sizes=(64,64)",
+            "ppo.learning_rate_schedule=None",
+            "ppo.normalize_observations=false",
+        ],
+    )
+    assert cfg.ppo.learning_rate == 3e-4
+    assert cfg.network.policy_hidden_layer_sizes == (64, 64)
+    assert cfg.ppo.learning_rate_schedule is None and cfg.ppo.normalize_observations is False
+    assert train_config("faive").ppo.num_envs == 2048
+    for bad, match in [
+        ("ppo.nope=1", "unknown key"),
+        ("ppo.num_envs", "key=value"),
+        ("ppo.num_envs='many'", "ppo.num_envs"),
+    ]:
+        with pytest.raises(GraspXLError, match=match):
+            apply_overrides(cfg, [bad])
+
+
+class _CountingEnv(Env):
+    """A batched toy env: ``info['t']`` counts steps, ``info['objective']`` is set at reset."""
+
+    def reset(self, rng):
+        n = rng.shape[0]
+        info = dict(objective=jnp.arange(n, dtype=jnp.float32), t=jnp.zeros(n))
+        return State(
+            jnp.zeros((n, 1)),
+            jnp.zeros((n, 2)),
+            jnp.zeros(n),
+            jnp.zeros(n),
+            dict(m=jnp.zeros(n)),
+            info,
+        )
+
+    def step(self, state, action):
+        info = dict(state.info, t=state.info["t"] + 1, objective=state.info["objective"] + 100)
+        done = (action[:, 0] > 0).astype(jnp.float32)
+        return state.replace(obs=state.obs + 1, done=done, metrics=dict(m=info["t"]), info=info)
+
+    @property
+    def observation_size(self):
+        return 2
+
+    @property
+    def action_size(self):
+        return 1
+
+    @property
+    def backend(self):
+        return "toy"
+
+
+def test_auto_reset_restores_env_info():
+    env = wrap_for_training(_CountingEnv(), episode_length=3, action_repeat=1)
+    s = env.reset(jax.random.split(jax.random.PRNGKey(0), 2))
+    s0_objective = np.asarray(s.info["objective"])
+    a_go, a_end = jnp.array([[-1.0], [-1.0]]), jnp.array([[1.0], [-1.0]])
+    s = env.step(s, a_go)
+    s = env.step(s, a_end)  # world 0 ends (env done); world 1 goes on
+    assert s.done.tolist() == [1.0, 0.0]
+    assert s.info["t"].tolist() == [0.0, 2.0]  # restored vs carried
+    np.testing.assert_allclose(s.info["objective"], s0_objective + [0, 200])
+    assert s.obs.tolist() == [[0, 0], [2, 2]]
+    s = env.step(s, a_go)  # world 1 hits the time limit
+    assert s.done.tolist() == [0.0, 1.0] and s.info["truncation"].tolist() == [0.0, 1.0]
+    assert s.info["t"].tolist() == [1.0, 0.0] and s.info["steps"].tolist() == [1, 3]
+    with pytest.raises(ValueError, match="randomization_fn"):
+        wrap_for_training(_CountingEnv(), 3, 1, randomization_fn=lambda s: s)
+
+
+def test_device_put_replicated_shim_matches_jax():
+    tree = dict(a=jnp.arange(3.0), b=np.int32(4), c=(jnp.ones((2, 2), jnp.bfloat16),))
+    out = device_put_replicated(tree, jax.local_devices()[:1])
+    # JAX's own (deprecated: absent from the public namespace in 0.10, removed in 0.12).
+    reference = pytest.importorskip("jax._src.api").device_put_replicated
+    ref = reference(tree, jax.local_devices()[:1])
+    for got, want in zip(jax.tree.leaves(out), jax.tree.leaves(ref), strict=True):
+        assert got.shape == want.shape and got.dtype == want.dtype
+        np.testing.assert_array_equal(np.asarray(got, np.float32), np.asarray(want, np.float32))
+    with pytest.raises(ValueError):
+        device_put_replicated(tree, [])
+
+
+def test_params_restore_by_name_and_shape_errors(tmp_path):
+    from brax.training import checkpoint as brax_ckpt
+
+    cfg = train_config("mano")
+    template = ckpt.params_template(cfg.network, 10, 3)
+    saved = jax.tree.map(lambda x: np.asarray(x) + 1, template)
+    net = brax_ckpt.network_config(10, 3, True, ckpt.network_factory(cfg.network))
+    brax_ckpt.save(tmp_path, 7, saved, net, ckpt.BRAX_CONFIG)
+    back = ckpt.load_params(tmp_path / f"{7:012d}", template)
+    for got, want in zip(jax.tree.leaves(back), jax.tree.leaves(saved), strict=True):
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(CheckpointError, match="shape"):
+        ckpt.load_params(tmp_path / f"{7:012d}", ckpt.params_template(cfg.network, 11, 3))
+    with pytest.raises(CheckpointError, match="cannot read"):
+        ckpt.load_params(tmp_path / "nothing", template)
+
+
+def test_resume_refuses_a_mismatched_or_missing_run(tmp_path):
+    cfg = _small(train_config("mano"), total=128, chunk=64)
+    objects = [("box", box_asset())]
+    with pytest.raises(CheckpointError, match="missing file"):
+        train(cfg, objects, tmp_path / "none", resume=True, progress=False)
+    from graspxl_jax.train.run import resolve_hand, run_identity
+
+    run = tmp_path / "run"
+    run.mkdir()
+    identity = run_identity(cfg, resolve_hand("mano"), objects)
+    ckpt.write_json_atomic(run / ckpt.RUN_MANIFEST, dict(identity=identity, checkpoints=[]))
+    other = apply_overrides(train_config("mano"), ["ppo.learning_rate=1e-3"])
+    _small(other, total=128, chunk=64)
+    with pytest.raises(CheckpointError, match="learning_rate"):
+        train(other, objects, run, resume=True, progress=False)
+    with pytest.raises(CheckpointError, match="hand"):
+        train(_small(train_config("allegro"), 128, 64), objects, run, resume=True, progress=False)
+    with pytest.raises(CheckpointError, match="already holds a run"):
+        train(cfg, objects, run, progress=False)
+    (run / ckpt.RUN_MANIFEST).write_text("{not json")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        train(cfg, objects, run, resume=True, progress=False)
+    ckpt.write_json_atomic(
+        run / ckpt.RUN_MANIFEST, dict(identity=identity, checkpoints=[f"{64:012d}"])
+    )
+    with pytest.raises(CheckpointError, match="listed but missing"):
+        train(cfg, objects, run, resume=True, progress=False)
+    assert json.loads((run / ckpt.RUN_MANIFEST).read_text())["checkpoints"] == [f"{64:012d}"]

@@ -38,3 +38,10 @@ train: setup
 
 plot: setup
 	$(BIN)/python -m graspxl_jax.train.plot $(RUN)
+
+.PHONY: bench-env
+BATCH ?= 16
+
+# On a GPU: make bench-env HAND=mano BATCH="1024 4096 8192"
+bench-env: setup
+	$(BIN)/python -m graspxl_jax.bench env --hand $(HAND) --objects 16 --batch $(BATCH) --profile --json

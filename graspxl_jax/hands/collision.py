@@ -40,21 +40,44 @@ def reduce_hull(points: np.ndarray, max_vertices: int) -> np.ndarray:
     return kept[ConvexHull(kept).vertices]
 
 
+def fit_capsule(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """A capsule around ``points`` ``(n, 3)``: its segment ends ``(3,)``, ``(3,)`` and radius.
+
+    The axis is the points' principal direction; the radius covers 95 % of the points' distances
+    from it, and the segment is shortened by the radius at both ends so the caps land on the
+    extremes.
+    """
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    axis = vt[0]
+    t = (points - centre) @ axis
+    radial = np.linalg.norm((points - centre) - np.outer(t, axis), axis=1)
+    radius = float(np.percentile(radial, 95))
+    mid = centre + axis * 0.5 * (t.max() + t.min())
+    half = max(0.5 * (t.max() - t.min()) - radius, 1e-4)
+    return mid - axis * half, mid + axis * half, radius
+
+
 def _is_collision(geom: mujoco.MjsGeom) -> bool:
     return bool(geom.contype or geom.conaffinity)
 
 
-def sanitize_collisions(spec: mujoco.MjSpec, max_vertices: int = 32) -> dict[str, int]:
+def sanitize_collisions(
+    spec: mujoco.MjSpec, max_vertices: int = 32, meshes_as_capsules: bool = False
+) -> dict[str, int]:
     """Rewrite collision geoms in place: cylinders -> capsules, big meshes -> small hulls.
 
     A cylinder of radius r and half-height h becomes a capsule of radius r and half-length
     ``max(h - r, 1e-4)`` (same extent along its axis). A collision mesh with more than
     ``max_vertices`` vertices is replaced by a new mesh asset holding its thinned convex hull,
-    placed at the compiled geom pose so the body frame does not move.
+    placed at the compiled geom pose so the body frame does not move; with
+    ``meshes_as_capsules`` every collision mesh becomes its `fit_capsule` instead (mesh-mesh
+    pairs are the costliest collisions MJX runs).
 
     Args:
       spec: a bare hand spec; compiled once here to read mesh vertices.
       max_vertices: hull vertex cap for collision meshes.
+      meshes_as_capsules: replace collision meshes by capsules rather than hulls.
 
     Returns:
       Counts of what was changed: ``{"cylinders": n, "meshes": n}``.
@@ -72,9 +95,21 @@ def sanitize_collisions(spec: mujoco.MjSpec, max_vertices: int = 32) -> dict[str
         elif geom.type == mujoco.mjtGeom.mjGEOM_MESH:
             mid = model.geom_dataid[gid]
             start, n = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
+            local = model.mesh_vert[start : start + n].astype(np.float64)
+            if meshes_as_capsules:
+                rot = np.zeros(9)
+                mujoco.mju_quat2Mat(rot, model.geom_quat[gid])
+                body = local @ rot.reshape(3, 3).T + model.geom_pos[gid]
+                p0, p1, radius = fit_capsule(body)
+                geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+                geom.meshname = ""
+                geom.fromto = np.concatenate([p0, p1])
+                geom.size = [radius, 0.0, 0.0]
+                changed["meshes"] += 1
+                continue
             if n <= max_vertices:
                 continue
-            verts = reduce_hull(model.mesh_vert[start : start + n].astype(np.float64), max_vertices)
+            verts = reduce_hull(local, max_vertices)
             name = f"{geom.meshname}_hull{max_vertices}"
             if spec.mesh(name) is None:
                 spec.add_mesh(name=name, uservert=verts.ravel().tolist())

@@ -32,6 +32,7 @@ class MenagerieLayout:
       middle_flex_joints: middle-finger flexion joints, used to find the palm normal.
       open_pose: (joint, angle) pairs of the open pose (bare names).
       skip_link_bodies: bodies with collision geoms that are not policy links.
+      meshes_as_capsules: replace collision meshes by fitted capsules (else <= V-vertex hulls).
     """
 
     robot: str
@@ -43,6 +44,7 @@ class MenagerieLayout:
     middle_flex_joints: tuple[str, ...]
     open_pose: tuple[tuple[str, float], ...]
     skip_link_bodies: tuple[str, ...] = ()
+    meshes_as_capsules: bool = False
 
 
 SHADOW = MenagerieLayout(
@@ -55,6 +57,7 @@ SHADOW = MenagerieLayout(
     middle_flex_joints=("rh_MFJ3", "rh_MFJ2", "rh_MFJ1"),
     open_pose=(("rh_THJ5", 0.3), ("rh_THJ4", 1.1), ("rh_THJ2", 0.0)),
     skip_link_bodies=("rh_forearm", "rh_wrist"),
+    meshes_as_capsules=True,
 )
 ALLEGRO = MenagerieLayout(
     robot="wonik_allegro",
@@ -168,7 +171,7 @@ def build_menagerie_hand(layout: MenagerieLayout, max_hull_vertices: int = 32) -
     pos, quat = _canonical_root_pose(spec, layout)
     root = spec.worldbody.first_body()
     root.pos, root.quat = pos, quat
-    sanitize_collisions(spec, max_hull_vertices)
+    sanitize_collisions(spec, max_hull_vertices, layout.meshes_as_capsules)
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

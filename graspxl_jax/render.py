@@ -1,6 +1,7 @@
 """Offscreen rendering with `mujoco.Renderer` (EGL or OSMesa; no display needed).
 
-``MUJOCO_GL`` defaults to ``egl`` (set in ``graspxl_jax/__init__``). Host-side only: takes native `mujoco.MjModel` / `mujoco.MjData`.
+``MUJOCO_GL`` defaults to ``egl`` (set in ``graspxl_jax/__init__``). Host-side only: takes
+native `mujoco.MjModel` / `mujoco.MjData`.
 """
 
 from __future__ import annotations

@@ -14,7 +14,9 @@ import jax  # noqa: E402
 
 jax.config.update(
     "jax_compilation_cache_dir",
-    os.environ.get("JAX_COMPILATION_CACHE_DIR", os.path.join(tempfile.gettempdir(), "graspxl_jax_cache")),
+    os.environ.get(
+        "JAX_COMPILATION_CACHE_DIR", os.path.join(tempfile.gettempdir(), "graspxl_jax_cache")
+    ),
 )
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)

@@ -1,5 +1,8 @@
 """Resume after SIGKILL: start the CLI on a tiny config, ``kill -9`` it once the first chunk's
-checkpoint appears, resume, and check that the run ends complete and consistent."""
+checkpoint appears, resume, and check that the run ends complete and consistent.
+
+One curriculum phase only, so the resumed process reuses the first one's compiled training step
+through the persistent cache; the phase switch itself is tested in test_train.py."""
 
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 TINY = [
     "total_steps=128",
     "curriculum.chunk_steps=64",
-    "curriculum.fixed_fraction=0.5",
+    "curriculum.fixed_fraction=1.0",  # one phase: the resumed process hits the compile cache
     "ppo.num_envs=8",
     "ppo.batch_size=8",
     "ppo.num_minibatches=2",
@@ -99,7 +102,9 @@ def test_resume_after_sigkill(tmp_path):
     assert manifest["steps_done"] == manifest["total_steps"] == 128
     assert manifest["checkpoints"] == [f"{64:012d}", f"{128:012d}"]
     assert sorted(p.name for p in (run / ckpt.CHECKPOINTS).iterdir()) == manifest["checkpoints"]
-    for i, (name, phase) in enumerate(zip(manifest["checkpoints"], ["fixed", "free"], strict=True)):
+    for i, (name, phase) in enumerate(
+        zip(manifest["checkpoints"], ["fixed", "fixed"], strict=True)
+    ):
         m = ckpt.check_chunk(run / ckpt.CHECKPOINTS / name)
         assert (m["chunk"], m["phase"], m["steps_done"]) == (i, phase, 64 * (i + 1))
         assert m["identity"] == manifest["identity"]

@@ -47,8 +47,13 @@ def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0)
         pieces = tuple((pc - com).astype(np.float32) for pc in pieces)
         ext = np.ptp(allv, axis=0)
         mass = 500.0 * float(np.prod(ext)) * 0.6
-        inertia = mass / 12.0 * np.array([ext[1] ** 2 + ext[2] ** 2, ext[0] ** 2 + ext[2] ** 2,
-                                          ext[0] ** 2 + ext[1] ** 2])
+        inertia = (
+            mass
+            / 12.0
+            * np.array(
+                [ext[1] ** 2 + ext[2] ** 2, ext[0] ** 2 + ext[2] ** 2, ext[0] ** 2 + ext[1] ** 2]
+            )
+        )
         surf = np.concatenate(pieces)
         idx = rng.choice(len(surf), 200)
         pts = surf[idx]
@@ -73,7 +78,12 @@ def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0)
 
 
 def run(
-    hand: str, n_objects: int, batch: int, steps: int, n_pieces: int, repeats: int,
+    hand: str,
+    n_objects: int,
+    batch: int,
+    steps: int,
+    n_pieces: int,
+    repeats: int,
     profile: bool = False,
 ) -> dict:
     """Build, compile and time ``steps`` control steps of a ``batch``-world env."""
@@ -187,8 +197,6 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     for b in args.batch:
-        row = run(
-            args.hand, args.objects, b, args.steps, args.pieces, args.repeats, args.profile
-        )
+        row = run(args.hand, args.objects, b, args.steps, args.pieces, args.repeats, args.profile)
         print(json.dumps(row) if args.json else row, flush=True)
     return 0

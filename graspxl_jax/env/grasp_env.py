@@ -67,8 +67,9 @@ class GraspEnv(Env):
         self._wrist_act = np.asarray(idx.wrist_actuator_ids)
         self._finger_act = np.asarray(idx.finger_actuator_ids)
         self._finger_range = m.actuator_ctrlrange[self._finger_act].astype(np.float32)
-        self._wrist_range = m.jnt_range[[int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in
-                                         idx.wrist_qpos_adr]].astype(np.float32)
+        self._wrist_range = m.jnt_range[
+            [int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in idx.wrist_qpos_adr]
+        ].astype(np.float32)
         names = [m.joint(j).name for j in idx.finger_joint_ids]
         self._twist = np.array([n.endswith("twist") for n in names], np.float32)
         self._abduction = np.array([n.endswith("abd") for n in names], np.float32)
@@ -109,7 +110,8 @@ class GraspEnv(Env):
         m, obj, idx = self._mjx_model, self._object, self._index
         frame = rot.heading_roll_frame(objective.heading, objective.roll)
         wrist_pos = (
-            objective.midpoint - self._cfg.start_distance * objective.heading
+            objective.midpoint
+            - self._cfg.start_distance * objective.heading
             - frame @ jnp.asarray(self._mid_local)
         )
         wrist = jnp.concatenate([wrist_pos, euler_xyz(frame)])
@@ -118,7 +120,10 @@ class GraspEnv(Env):
         qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)
         ctrl = jnp.asarray(self._ctrl0).at[self._wrist_act].set(wrist)
         data = mjx.make_data(m).replace(qpos=qpos, ctrl=ctrl)
-        data = mjx.forward(m, data)
+        # Positions only (no collision, no dynamics): the hand starts 30 cm away, so there are
+        # no hand contacts to read, and the first step runs the full pipeline anyway. This
+        # keeps a second copy of the collision and solver code out of the reset's compile.
+        data = mjx.transmission(m, mjx.tendon(m, mjx.com_pos(m, mjx.kinematics(m, data))))
         info = dict(
             objective=objective,
             targets=ctrl,
@@ -188,7 +193,9 @@ class GraspEnv(Env):
         def sub(d, _):
             d = mjx.step(m, d)
             if hold:
-                d = d.replace(qpos=d.qpos.at[o : o + 7].set(obj_q), qvel=d.qvel.at[v : v + 6].set(0))
+                d = d.replace(
+                    qpos=d.qpos.at[o : o + 7].set(obj_q), qvel=d.qvel.at[v : v + 6].set(0)
+                )
             return d, None
 
         data, _ = jax.lax.scan(sub, data, None, length=self._n_substeps)
@@ -227,8 +234,11 @@ class GraspEnv(Env):
     def _reward(self, f: Features) -> tuple[jax.Array, dict[str, jax.Array]]:
         anatomy = anatomy_cost(f.finger_q, self._twist, self._abduction) if self._anatomy else 0.0
         terms = reward_terms(
-            f, self._object.mass, jnp.asarray(self._maps.fingertip_link), self._cfg,
-            jnp.asarray(anatomy)
+            f,
+            self._object.mass,
+            jnp.asarray(self._maps.fingertip_link),
+            self._cfg,
+            jnp.asarray(anatomy),
         )
         scales = self._cfg.reward.scales
         scaled = {k: v * scales[k] for k, v in terms.items()}
@@ -286,7 +296,27 @@ class GraspEnv(Env):
         n_l, n_j, n_u = len(idx.link_body_ids), len(idx.finger_qpos_adr), self.action_size
         z = jnp.zeros
         return Features(
-            z(n_j), z(n_u), z(6), z(3), z(4), z(6), z((n_l, 3)), jnp.eye(3), z(3),
-            z(n_l), z(n_l), z(n_l), z(n_l), z((n_l, 3)), z((n_l, 3)), z(3), z(()), z(()),
-            z(3), z(()), z(()), z(()), z(()),
+            z(n_j),
+            z(n_u),
+            z(6),
+            z(3),
+            z(4),
+            z(6),
+            z((n_l, 3)),
+            jnp.eye(3),
+            z(3),
+            z(n_l),
+            z(n_l),
+            z(n_l),
+            z(n_l),
+            z((n_l, 3)),
+            z((n_l, 3)),
+            z(3),
+            z(()),
+            z(()),
+            z(3),
+            z(()),
+            z(()),
+            z(()),
+            z(()),
         )

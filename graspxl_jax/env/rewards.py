@@ -53,7 +53,9 @@ def reward_terms(
         contact_non_graspable=f.contact_non_graspable.sum() / n_links,
         force_graspable=(f.contact_graspable * jnp.minimum(f.force_graspable, cap)).sum()
         / (cap * n_links),
-        force_non_graspable=(f.contact_non_graspable * jnp.minimum(f.force_non_graspable, cap)).sum()
+        force_non_graspable=(
+            f.contact_non_graspable * jnp.minimum(f.force_non_graspable, cap)
+        ).sum()
         / (cap * n_links),
         distance_graspable=(w * d_g**2).sum() / clip**2,
         distance_non_graspable=(w * d_n**2).sum() / clip**2,

@@ -31,7 +31,11 @@ SHADOW = _menagerie_spec(
     licence="Apache-2.0",
     links=(
         "rh_palm",
-        *(f"rh_{f}{p}" for f in ("ff", "mf", "rf") for p in ("knuckle", "proximal", "middle", "distal")),
+        *(
+            f"rh_{f}{p}"
+            for f in ("ff", "mf", "rf")
+            for p in ("knuckle", "proximal", "middle", "distal")
+        ),
         *(f"rh_lf{p}" for p in ("metacarpal", "knuckle", "proximal", "middle", "distal")),
         *(f"rh_th{p}" for p in ("base", "proximal", "hub", "middle", "distal")),
     ),
@@ -43,7 +47,11 @@ ALLEGRO = _menagerie_spec(
     licence="BSD-2-Clause",
     links=(
         "palm",
-        *(f"{f}_{p}" for f in ("ff", "mf", "rf", "th") for p in ("base", "proximal", "medial", "distal", "tip")),
+        *(
+            f"{f}_{p}"
+            for f in ("ff", "mf", "rf", "th")
+            for p in ("base", "proximal", "medial", "distal", "tip")
+        ),
     ),
 )
 LEAP = _menagerie_spec(
@@ -58,9 +66,7 @@ LEAP = _menagerie_spec(
     ),
 )
 
-HANDS: dict[str, HandSpec] = {
-    h.name: h for h in (mano.MANO, SHADOW, ALLEGRO, faive.FAIVE, LEAP)
-}
+HANDS: dict[str, HandSpec] = {h.name: h for h in (mano.MANO, SHADOW, ALLEGRO, faive.FAIVE, LEAP)}
 
 
 def hand_names() -> tuple[str, ...]:
@@ -91,9 +97,7 @@ class Hand:
         return self.spec.compile()
 
 
-def load_hand(
-    name: str, *, mano_pkl: str | pathlib.Path | None = None, betas=None
-) -> Hand:
+def load_hand(name: str, *, mano_pkl: str | pathlib.Path | None = None, betas=None) -> Hand:
     """Load a hand by name, mounted on the common wrist.
 
     Args:

@@ -104,7 +104,9 @@ def mount_on_wrist(bare: mujoco.MjSpec, hand: HandSpec) -> mujoco.MjSpec:
             type=mujoco.mjtJoint.mjJNT_SLIDE if slide else mujoco.mjtJoint.mjJNT_HINGE,
             axis=np.eye(3)[i % 3],
             range=[-r, r] if slide else [-2 * np.pi, 2 * np.pi],
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE if slide else mujoco.mjtLimited.mjLIMITED_FALSE,
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE
+            if slide
+            else mujoco.mjtLimited.mjLIMITED_FALSE,
             armature=0.01 if slide else 0.005,
         )
     for i, jname in enumerate(WRIST_JOINTS):

@@ -1,0 +1,43 @@
+"""Evaluation: the paper's protocol for a trained policy or the PD baseline. See
+docs/evaluation.md.
+
+``python -m graspxl_jax.evaluate --policy DIR --objects SRC...`` runs it; `evaluate` is the
+same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> action``.
+"""
+
+from graspxl_jax.evaluate.baseline import Controller, PDBaseline, closed_pose, pd_controller
+from graspxl_jax.evaluate.metrics import (
+    ERROR_KEYS,
+    STEP_KEYS,
+    final_metrics,
+    format_table,
+    group_stats,
+    summarize,
+)
+from graspxl_jax.evaluate.objectives import ObjectiveSpec, parse_entries, read_objectives
+from graspxl_jax.evaluate.policy import Policy, find_checkpoint, load_policy, policy_controller
+from graspxl_jax.evaluate.protocol import Trial, evaluate, plan_trials, rollout
+
+__all__ = [
+    "ERROR_KEYS",
+    "STEP_KEYS",
+    "Controller",
+    "ObjectiveSpec",
+    "PDBaseline",
+    "Policy",
+    "Trial",
+    "closed_pose",
+    "evaluate",
+    "final_metrics",
+    "find_checkpoint",
+    "format_table",
+    "group_stats",
+    "load_policy",
+    "parse_entries",
+    "pd_controller",
+    "plan_trials",
+    "policy_controller",
+    "read_objectives",
+    "rollout",
+    "summarize",
+]

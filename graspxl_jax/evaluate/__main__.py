@@ -1,0 +1,169 @@
+"""``python -m graspxl_jax.evaluate (--policy DIR | --baseline pd) --objects SRC... [--per-object
+K] [--objectives FILE] [--seed S] [--json OUT] [--hand H] [--set key=value ...]``.
+
+Evaluates a trained policy (a run or checkpoint directory) or the PD baseline with the paper's
+protocol (pre-sampled objectives, 100 grasp + 30 hold + 50 lift steps, phase ``free``) and
+prints a paper-style table; ``--json`` writes per-object and overall metrics, the objectives
+and every trial. See docs/evaluation.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import pathlib
+import sys
+
+from graspxl_jax.errors import GraspXLError, HandError
+
+LIFT_STEPS = 50
+PAPER = (  # FACTS.md, MANO: success %, midpoint cm, heading rad, rotation rad
+    ("paper PartNet", 95.0, 2.85, 0.270, 0.306),
+    ("paper ShapeNet", 81.0, 3.22, 0.292, 0.338),
+    ("paper PD, ShapeNet", 21.9, 4.60, 0.850, 0.964),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The CLI's argument parser."""
+    p = argparse.ArgumentParser(prog="python -m graspxl_jax.evaluate", description=__doc__)
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--policy", metavar="DIR", help="run directory or checkpoint directory")
+    who.add_argument("--baseline", choices=("pd",), help="evaluate a baseline instead")
+    p.add_argument("--objects", nargs="+", required=True, help="list files, folders, names")
+    p.add_argument("--per-object", type=int, default=5, metavar="K", help="objectives per object")
+    p.add_argument("--objectives", metavar="FILE", help="JSON objectives (docs/evaluation.md)")
+    p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
+    p.add_argument("--json", metavar="OUT", help="write the results here")
+    p.add_argument("--hand", help="hand (the baseline's; a policy's must match)")
+    p.add_argument(
+        "--set",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env config overrides, e.g. grasp_steps=50",
+    )
+    p.add_argument(
+        "--data-root",
+        default=os.environ.get("GRASPXL_DATA"),
+        help="where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
+    )
+    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
+    p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per env batch")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _controller_setup(args):
+    """``(hand spec, env config, make_controller, description)`` of the policy or baseline."""
+    from graspxl_jax.env import default_config
+    from graspxl_jax.errors import CheckpointError
+    from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller
+    from graspxl_jax.evaluate.policy import load_policy, policy_controller
+    from graspxl_jax.train.run import resolve_hand
+
+    if args.baseline:
+        if not args.hand:
+            raise HandError("--baseline pd needs --hand")
+        cfg = default_config("free")
+        cfg.lift_steps = LIFT_STEPS
+        baseline = PDBaseline()
+
+        def make(env):
+            return pd_controller(env.unwrapped.scene, env.unwrapped.config, baseline)
+
+        return resolve_hand(args.hand), cfg, make, dict(baseline=dataclasses.asdict(baseline))
+    policy = load_policy(args.policy, args.hand)
+    controller = policy_controller(policy)
+
+    def make(env):
+        if env.observation_size != policy.observation_size:
+            raise CheckpointError(
+                f"policy {policy.path} takes {policy.observation_size} observations; this env "
+                f"gives {env.observation_size} (a different hand or env version?)"
+            )
+        return controller
+
+    info = dict(policy=str(policy.path), steps_done=policy.manifest.get("steps_done"))
+    return resolve_hand(policy.hand), policy.env_config(LIFT_STEPS), make, info
+
+
+def run(args) -> dict:
+    """Evaluate as the CLI's arguments say; return the results (also written to ``--json``)."""
+    from graspxl_jax.errors import MeshError
+    from graspxl_jax.evaluate import data, metrics
+    from graspxl_jax.evaluate.objectives import match_objects, read_objectives
+    from graspxl_jax.evaluate.protocol import evaluate
+    from graspxl_jax.train.config import apply_overrides
+
+    if args.per_object < 0 or args.max_worlds < 1:
+        raise GraspXLError("--per-object must be >= 0 and --max-worlds >= 1")
+    hand, cfg, make_controller, who = _controller_setup(args)
+    apply_overrides(cfg, args.set)
+    specs = read_objectives(args.objectives) if args.objectives else []
+    sources = data.resolve_sources(args.objects, args.data_root)
+    objects, dropped = data.prepare_objects(sources, args.object_cache, args.jobs)
+    for d in dropped:
+        print(f"skipped {d['source']}: {d['status']} ({d['reason']})", file=sys.stderr)
+    if not objects:
+        raise MeshError(f"no usable objects among {len(sources)} sources {list(args.objects)}")
+    aliases = [data.aliases(s, a) for s, a in objects]
+    skipped = {d["source"] for d in dropped} | {
+        os.path.normpath(os.path.abspath(d["source"])) for d in dropped
+    }
+    matched = match_objects(specs, aliases, skipped)
+    result = evaluate(
+        hand,
+        objects,
+        cfg,
+        make_controller,
+        per_object=args.per_object,
+        specs=specs,
+        matched=matched,
+        seed=args.seed,
+        max_worlds=args.max_worlds,
+        cache_dir=args.object_cache,
+        progress=not args.no_progress,
+    )
+    protocol = dict(
+        hand=hand.name,
+        **who,
+        seed=args.seed,
+        per_object=args.per_object,
+        objectives_file=args.objectives,
+        phase=cfg.phase,
+        grasp_steps=cfg.grasp_steps,
+        hold_steps=cfg.hold_steps,
+        lift_steps=cfg.lift_steps,
+        overrides=list(args.set),
+    )
+    result = dict(protocol=protocol, skipped_objects=dropped, **result)
+    print(metrics.format_table(result, "all"))
+    print(metrics.format_table(result, "successful"))
+    for name, suc, mid, head, rot in PAPER:
+        print(f"{name} (MANO): {suc:.1f} %, {mid:.2f} cm, {head:.3f} rad, {rot:.3f} rad")
+    if args.json:
+        path = pathlib.Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=1))
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point; returns the exit status (2 on a GraspXLError)."""
+    args = build_parser().parse_args(argv)
+    try:
+        run(args)
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    raise SystemExit(main())

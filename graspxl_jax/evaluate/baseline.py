@@ -1,0 +1,116 @@
+"""The "PD" baseline: a static grasp reference reached by PD control, as an action function.
+
+The paper's PD baseline drives the hand's PD controller to a grasp pose found by optimisation
+(SynH2R's). Ours is a documented heuristic that needs no optimisation and no training:
+
+- Wrist: the env's objective guidance (toward the target midpoint, heading and roll; during the
+  lift steps the target rises) plus a constant residual of ``press`` metres along the heading,
+  held through the wrist residual actions: the guidance then settles the midpoint that far
+  beyond the target, inside the object, as in a power grasp, with the palm on the surface.
+- Fingers: the reference is a *closed pose*. Each finger actuator whose control range is
+  lopsided (a flexion-like joint) closes to ``closure`` of the way from the range's near end to
+  its far end (the end farther from 0); actuators with a range symmetric about 0 (abduction,
+  twist) keep their open-pose target. The fingers stay open while the hand approaches and
+  close, as fast as the env's actions allow (``action_std_finger`` per step), once the hand
+  midpoint is within ``close_distance`` of the target, or from ``close_latest`` (a fraction of
+  the grasp steps) on in any case.
+
+It runs through the same env and metrics as a policy: ``controller(state) -> action``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from brax.envs.base import State
+
+from graspxl_jax.scene.build import Scene
+
+Controller = Callable[[State], jax.Array]
+"""Batched env state -> actions ``(N, U)``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PDBaseline:
+    """Settings of the PD baseline heuristic.
+
+    Attributes:
+      closure: fraction of the way from a flexion joint's near range end to its far end.
+      press: wrist residual (m) along the heading: the midpoint settles this far past the target.
+      close_distance: midpoint error (m) below which the fingers close.
+      close_latest: fraction of the grasp steps from which they close regardless.
+      symmetric_tolerance: a range counts as symmetric when ``|lo + hi| <= tol * (hi - lo)``.
+    """
+
+    closure: float = 0.8
+    press: float = 0.012
+    close_distance: float = 0.03
+    close_latest: float = 0.8
+    symmetric_tolerance: float = 0.2
+
+    def __post_init__(self):
+        if not 0.0 <= self.closure <= 1.0:
+            raise ValueError(f"closure must be in [0, 1], got {self.closure}")
+        if min(self.press, self.close_distance, self.close_latest) < 0:
+            raise ValueError("press, close_distance and close_latest must be >= 0")
+
+
+def closed_pose(ctrlrange: np.ndarray, closure: float, tolerance: float):
+    """The closed-pose targets of finger actuators from their control ranges.
+
+    Args:
+      ctrlrange: ``(A, 2)`` low, high.
+      closure: see `PDBaseline`; tolerance: its ``symmetric_tolerance``.
+
+    Returns:
+      ``(A,)`` closed targets and ``(A,)`` bool: which actuators close (the others hold).
+    """
+    lo, hi = np.asarray(ctrlrange, np.float64).T
+    moving = np.abs(lo + hi) > tolerance * (hi - lo)
+    far_is_hi = np.abs(hi) >= np.abs(lo)
+    near, far = np.where(far_is_hi, lo, hi), np.where(far_is_hi, hi, lo)
+    return near + closure * (far - near), moving
+
+
+def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Controller:
+    """The PD baseline as a batched ``controller(state) -> action`` for a `WorldBatch`.
+
+    Reads the step count ``info["t"]`` ``(N,)``, the PD targets ``info["targets"]`` ``(N, U)``,
+    the wrist residual ``info["residual"]`` ``(N, 6)``, the heading of ``info["objective"]``
+    and the last step's ``metrics["midpoint_error_cm"]`` ``(N,)``. Wrist slide actions drive
+    the residual to ``press`` along the heading; once closing, every closing finger's target
+    moves toward the closed pose at full action.
+
+    Args:
+      scene: the env's scene (hand actuators and ranges).
+      cfg: the env config (``grasp_steps``, ``action_std_finger``, ``action_std_wrist``).
+      baseline: the heuristic's settings.
+    """
+    idx, m = scene.index, scene.mj_model
+    fingers = np.asarray(idx.finger_actuator_ids)
+    closed, moving = closed_pose(
+        m.actuator_ctrlrange[fingers], baseline.closure, baseline.symmetric_tolerance
+    )
+    closed = jnp.asarray(closed, jnp.float32)
+    moving = jnp.asarray(moving, jnp.float32)
+    latest = baseline.close_latest * cfg.grasp_steps
+    near_cm = 100.0 * baseline.close_distance
+    std, nu = cfg.action_std_finger, int(m.nu)
+    slides = np.asarray(idx.wrist_actuator_ids[:3])
+    std_wrist = max(cfg.action_std_wrist, 1e-9)
+
+    def controller(state: State) -> jax.Array:
+        near = state.metrics["midpoint_error_cm"] < near_cm  # (N,)
+        closing = (near | (state.info["t"] >= latest))[:, None]
+        target = state.info["targets"][:, fingers]  # (N, A)
+        finger = jnp.clip((closed - target) / std, -1.0, 1.0) * moving * closing
+        push = baseline.press * state.info["objective"].heading - state.info["residual"][:, :3]
+        wrist = jnp.clip(push / std_wrist, -1.0, 1.0)
+        action = jnp.zeros((target.shape[0], nu)).at[:, fingers].set(finger)
+        return action.at[:, slides].set(wrist)
+
+    return controller

@@ -1,0 +1,110 @@
+"""Trained policies from disk: a run directory, or one checkpoint directory, to a controller."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import jax
+from brax.training.acme import running_statistics
+from brax.training.agents.ppo import networks as ppo_networks
+
+from graspxl_jax.errors import CheckpointError, HandError
+from graspxl_jax.evaluate.baseline import Controller
+from graspxl_jax.train import checkpoint as ckpt
+from graspxl_jax.train.config import env_config
+from graspxl_jax.train.run import config_from_dict
+
+
+@dataclasses.dataclass(frozen=True)
+class Policy:
+    """A trained policy and what it was trained with.
+
+    Attributes:
+      path: its checkpoint directory.
+      train_config: the run's training config (hand, network, env settings).
+      observation_size: what the network takes.
+      action_size: what it gives.
+      params: ``(normalizer, policy, value)`` params.
+      manifest: the checkpoint's ``graspxl_manifest.json``.
+    """
+
+    path: pathlib.Path
+    train_config: object
+    observation_size: int
+    action_size: int
+    params: tuple
+    manifest: dict
+
+    @property
+    def hand(self) -> str:
+        return self.train_config.hand
+
+    def env_config(self, lift_steps: int = 50):
+        """The env config of evaluation: the run's env settings, phase ``free``, with lift."""
+        cfg = env_config(self.train_config, "free")
+        cfg.lift_steps = lift_steps
+        return cfg
+
+
+def find_checkpoint(path: str | pathlib.Path) -> pathlib.Path:
+    """The checkpoint directory of ``path``: itself, or a run's latest checkpoint.
+
+    Raises:
+      CheckpointError: a missing directory, or one that is neither a checkpoint nor a run.
+    """
+    path = pathlib.Path(path)
+    if not path.is_dir():
+        raise CheckpointError(f"policy directory {path} does not exist")
+    if (path / ckpt.CHUNK_MANIFEST).is_file():
+        return path
+    if (path / ckpt.RUN_MANIFEST).is_file():
+        listed = ckpt.read_json(path / ckpt.RUN_MANIFEST).get("checkpoints", [])
+        if not listed:
+            raise CheckpointError(f"run {path} has no finished checkpoint yet")
+        return path / ckpt.CHECKPOINTS / listed[-1]
+    raise CheckpointError(
+        f"{path} is neither a checkpoint directory (with {ckpt.CHUNK_MANIFEST}) nor a run "
+        f"directory (with {ckpt.RUN_MANIFEST})"
+    )
+
+
+def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
+    """Load a trained policy with the manifest's hand, config and network settings.
+
+    Args:
+      path: a run directory (its latest checkpoint is used) or a checkpoint directory.
+      hand: when given, the hand the policy must have been trained for.
+
+    Raises:
+      CheckpointError: missing, corrupt or incomplete checkpoint files.
+      HandError: the policy was trained for another hand than ``hand``.
+    """
+    chunk = find_checkpoint(path)
+    manifest = ckpt.check_chunk(chunk)
+    cfg = config_from_dict(manifest.get("identity", {}).get("config", {}))
+    if hand is not None and hand != cfg.hand:
+        raise HandError(f"policy {chunk} was trained for hand {cfg.hand!r}, not {hand!r}")
+    try:
+        obs_size, act_size = int(manifest["observation_size"]), int(manifest["action_size"])
+    except (KeyError, TypeError, ValueError):
+        raise CheckpointError(f"{chunk}: the manifest lacks observation/action sizes") from None
+    template = ckpt.params_template(cfg.network, obs_size, act_size)
+    params = ckpt.load_params(chunk, template)
+    return Policy(chunk, cfg, obs_size, act_size, params, manifest)
+
+
+def policy_controller(policy: Policy) -> Controller:
+    """The policy's deterministic actions (the mode of its distribution) as a controller."""
+    networks = ckpt.network_factory(policy.train_config.network)(
+        policy.observation_size,
+        policy.action_size,
+        preprocess_observations_fn=running_statistics.normalize,
+    )
+    act = ppo_networks.make_inference_fn(networks)(policy.params, deterministic=True)
+    key = jax.random.PRNGKey(0)  # unused by a deterministic policy
+
+    def controller(state) -> jax.Array:
+        return act(state.obs, key)[0]
+
+    return controller

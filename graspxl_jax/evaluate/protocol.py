@@ -1,0 +1,265 @@
+"""The paper's evaluation protocol: pre-sampled objectives, grasp + hold + lift, final metrics.
+
+Every trial (object x objective) is one world of a `WorldBatch`; all trials run in as few
+batches as ``max_worlds`` allows. An episode is ``grasp_steps + hold_steps + lift_steps``
+control steps (100 + 30 + 50 in evaluation, phase ``free``) from the env's start pose for the
+objective; the controller (a policy or the PD baseline) acts on the batched state. The
+rollout keeps only the metrics of `metrics.STEP_KEYS` per step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from tqdm import tqdm
+
+from graspxl_jax.env import WorldBatch, make_batched_env, make_objective
+from graspxl_jax.env.objectives import Objective, world_points
+from graspxl_jax.errors import MeshError, ObjectiveError
+from graspxl_jax.evaluate import metrics
+from graspxl_jax.evaluate.baseline import Controller
+from graspxl_jax.evaluate.objectives import ObjectiveSpec, sample_objectives, to_entries, trial_keys
+from graspxl_jax.hands import HandSpec
+from graspxl_jax.objects import ObjectAsset, prepare
+from graspxl_jax.scene.build import SceneConfig, build_scene
+
+MAX_CHUNK = 30
+"""Most control steps per jitted call (the progress bar moves once per call)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    """One evaluation episode.
+
+    Attributes:
+      object: index of its object.
+      index: its number among its object's trials (picks the sampled objective).
+      spec: the objective from a file, or None for a sampled one.
+    """
+
+    object: int
+    index: int
+    spec: ObjectiveSpec | None = None
+
+
+def plan_trials(
+    n_objects: int,
+    per_object: int,
+    specs: Sequence[ObjectiveSpec] = (),
+    matched: Sequence[int | None] = (),
+) -> list[Trial]:
+    """Trials, object by object: the file's objectives of an object, else ``per_object``
+    sampled ones.
+
+    Args:
+      n_objects: K.
+      per_object: sampled objectives of each object without file objectives.
+      specs: objectives read from a file; matched: their object indices (None: skip).
+    """
+    from_file: dict[int, list[ObjectiveSpec]] = {}
+    for spec, k in zip(specs, matched, strict=True):
+        if k is not None:
+            from_file.setdefault(k, []).append(spec)
+    trials = []
+    for k in range(n_objects):
+        listed = from_file.get(k)
+        if listed:
+            trials += [Trial(k, j, s) for j, s in enumerate(listed)]
+        else:
+            trials += [Trial(k, j) for j in range(per_object)]
+    return trials
+
+
+def graspable_mask(source: str, asset: ObjectAsset, selector, cache_dir=None) -> np.ndarray:
+    """The ``(N,)`` graspable mask of a selector on an asset's surface samples.
+
+    The object is prepared again with the selector (cached), which samples the same points.
+
+    Raises:
+      MeshError: the selector does not fit the object, or the samples differ.
+    """
+    labelled = prepare(source, graspable=selector, cache_dir=cache_dir)
+    if labelled.points.shape != asset.points.shape or not np.allclose(
+        labelled.points, asset.points, atol=1e-6
+    ):
+        raise MeshError(f"{source}: the selector's asset does not sample the same points")
+    return np.asarray(labelled.point_graspable, np.float32)
+
+
+def build_objectives(
+    env: WorldBatch,
+    trials: Sequence[Trial],
+    objects: Sequence[tuple[str, ObjectAsset]],
+    seed: int,
+    cache_dir=None,
+) -> Objective:
+    """Every world's objective: sampled (seeded per object and trial) or from its spec.
+
+    Returns:
+      `Objective` with leaves ``(N, ...)``.
+
+    Raises:
+      ObjectiveError: a file objective that does not fit its object (e.g. a far midpoint).
+    """
+    cfg, table_top = env.unwrapped.config, env.unwrapped.scene.config.table_top
+    ids = [objects[t.object][1].id for t in trials]
+    keys = trial_keys(seed, ids, [t.index for t in trials])
+    out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, table_top))
+    for w, trial in enumerate(trials):
+        spec = trial.spec
+        if spec is None:
+            continue
+        source, asset = objects[trial.object]
+        obj = jax.tree.map(lambda x, w=w: x[w], env.objects)
+        points = np.asarray(world_points(obj)[0])
+        mask = (
+            np.asarray(obj.graspable)
+            if spec.graspable is None
+            else graspable_mask(source, asset, spec.graspable, cache_dir)
+        )
+        try:
+            o = make_objective(points, mask, spec.heading, spec.roll, spec.midpoint)
+        except ObjectiveError as e:
+            raise ObjectiveError(f"objective {trial.index} of {source}: {e}") from None
+        for name, value in o._asdict().items():
+            getattr(out, name)[w] = np.asarray(value)
+    return jax.tree.map(jnp.asarray, out)
+
+
+def _chunk_length(n_steps: int) -> int:
+    """The largest divisor of ``n_steps`` up to `MAX_CHUNK` (one compiled chunk length)."""
+    return max(c for c in range(1, min(n_steps, MAX_CHUNK) + 1) if n_steps % c == 0)
+
+
+def rollout(
+    env: WorldBatch,
+    controller: Controller,
+    objective: Objective,
+    n_steps: int,
+    seed: int = 0,
+    bar: tqdm | None = None,
+) -> dict[str, np.ndarray]:
+    """Run one batch of episodes and record `metrics.STEP_KEYS` at every step.
+
+    Args:
+      env: the batch (N worlds); controller: batched state -> ``(N, U)`` actions.
+      objective: leaves ``(N, ...)``; n_steps: T control steps.
+      seed: the reset's key (stored in ``state.info``; reset itself is deterministic).
+      bar: a progress bar advanced by the control steps done.
+
+    Returns:
+      Each key of `metrics.STEP_KEYS` as ``(T, N)`` NumPy.
+    """
+    chunk = _chunk_length(n_steps)
+
+    def advance(state):
+        def body(s, _):
+            s = env.step(s, controller(s))
+            return s, {k: s.metrics[k] for k in metrics.STEP_KEYS}
+
+        return jax.lax.scan(body, state, None, length=chunk)
+
+    advance = jax.jit(advance)
+    state = jax.jit(env.reset_to)(jax.random.PRNGKey(seed), objective)
+    parts = []
+    for _ in range(n_steps // chunk):
+        state, m = advance(state)
+        parts.append(jax.tree.map(np.asarray, m))
+        if bar is not None:
+            bar.update(chunk)
+    return {k: np.concatenate([p[k] for p in parts]) for k in metrics.STEP_KEYS}
+
+
+def evaluate(
+    hand: HandSpec,
+    objects: Sequence[tuple[str, ObjectAsset]],
+    cfg,
+    make_controller: Callable[[WorldBatch], Controller],
+    *,
+    per_object: int = 5,
+    specs: Sequence[ObjectiveSpec] = (),
+    matched: Sequence[int | None] = (),
+    seed: int = 0,
+    max_worlds: int = 4096,
+    cache_dir=None,
+    progress: bool = True,
+) -> dict:
+    """Evaluate a controller on objects with the paper's protocol.
+
+    Args:
+      hand: the hand.
+      objects: ``(source, asset)`` pairs (K); summary keys are the sources.
+      cfg: the env config (phase ``free``, ``lift_steps`` 50 for the paper's protocol).
+      make_controller: ``env -> controller`` (e.g. the PD baseline, or a trained policy after
+        checking the env's observation size).
+      per_object: sampled objectives per object (objects without file objectives).
+      specs, matched: objectives from a file and their object indices (`match_objects`).
+      seed: objective sampling seed.
+      max_worlds: most worlds per batch (each batch compiles once).
+      cache_dir: objects cache (for graspable selectors of file objectives).
+      progress: show a progress bar.
+
+    Returns:
+      ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
+      back with ``--objectives``), ``trials`` (per-trial final metrics) and ``seconds``.
+
+    Raises:
+      MeshError: no objects; ObjectiveError: see `build_objectives`.
+    """
+    if not objects:
+        raise MeshError("no usable objects to evaluate")
+    trials = plan_trials(len(objects), per_object, specs, matched)
+    if not trials:
+        raise ObjectiveError("no trials: give --per-object >= 1 or objectives for the objects")
+    assets = [a for _, a in objects]
+    n_pieces = max(a.n_pieces for a in assets)
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=n_pieces))
+    n_steps = int(cfg.grasp_steps + cfg.hold_steps + cfg.lift_steps)
+    batches = [trials[i : i + max_worlds] for i in range(0, len(trials), max_worlds)]
+    start = time.perf_counter()
+    bar = tqdm(total=n_steps * len(batches), unit="step", desc="evaluate", disable=not progress)
+    steps, entries = [], []
+    for batch in batches:
+        assignment = np.array([t.object for t in batch])
+        env = make_batched_env(scene, assets, len(batch), cfg, assignment)
+        objective = build_objectives(env, batch, objects, seed, cache_dir)
+        steps.append(rollout(env, make_controller(env), objective, n_steps, seed, bar))
+        names = [objects[t.object][0] for t in batch]
+        for entry, t in zip(to_entries(objective, names), batch, strict=True):
+            if t.spec is not None and t.spec.graspable is not None:
+                entry["graspable"] = t.spec.graspable
+            entries.append(entry)
+    bar.close()
+    recorded = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.STEP_KEYS}
+    final = metrics.final_metrics(recorded)
+    trial_object = np.array([t.object for t in trials])
+    summary = metrics.summarize(final, trial_object, [s for s, _ in objects])
+    per_trial = [
+        dict(
+            object=objects[t.object][0],
+            trial=t.index,
+            **{k: _json_number(final[k][i]) for k in final},
+        )
+        for i, t in enumerate(trials)
+    ]
+    return dict(
+        **summary,
+        objectives=entries,
+        trials=per_trial,
+        n_batches=len(batches),
+        episode_steps=n_steps,
+        seconds=round(time.perf_counter() - start, 2),
+    )
+
+
+def _json_number(x):
+    """A NumPy scalar as JSON: bools as bools, NaN as None."""
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    x = float(x)
+    return None if not np.isfinite(x) else x

@@ -1,0 +1,76 @@
+"""End-to-end CPU smoke of ``python -m graspxl_jax.evaluate --baseline pd`` (in process).
+
+`TINY_HAND` and a one-piece box mesh (through the objects pipeline, into a temporary cache),
+2 trials, 8-step episodes (``--set``): one env compile. The second run feeds the first run's
+objectives back through ``--objectives`` (one with a graspable selector); its programs are the
+same, so it reuses the first run's compiles through the persistent cache.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from graspxl_jax.evaluate.__main__ import main
+
+pytestmark = pytest.mark.xdist_group("evaluate")
+
+SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
+KEYS = ("midpoint_error_cm", "heading_error_rad", "rotation_error_rad", "contact_ratio")
+
+
+def test_pd_baseline_cli_smoke(tmp_path, capsys):
+    box = tmp_path / "box.obj"
+    trimesh.creation.box(extents=(0.06, 0.06, 0.1)).export(box)
+    common = [
+        "--baseline",
+        "pd",
+        "--hand",
+        "test_train_learning:TINY_HAND",
+        "--object-cache",
+        str(tmp_path / "cache"),
+        "--no-progress",
+        *SHORT,
+    ]
+    missing = tmp_path / "missing.obj"
+    out = tmp_path / "a.json"
+    argv = ["--objects", str(box), str(missing), "--per-object", "2", "--json", str(out)]
+    assert main(common + argv) == 0
+    a = json.loads(out.read_text())
+    printed = capsys.readouterr().out
+    assert "overall" in printed and "suc. %" in printed
+
+    assert a["protocol"]["hand"] == "tiny" and a["protocol"]["lift_steps"] == 2
+    assert a["episode_steps"] == 8 and a["n_batches"] == 1
+    assert [d["source"] for d in a["skipped_objects"]] == [str(missing)]
+    assert a["overall"]["n"] == 2 and list(a["objects"]) == [str(box)]
+    assert len(a["trials"]) == len(a["objectives"]) == 2
+    assert a["trials"][0]["unstable"] is False
+    for key in KEYS:
+        values = [t[key] for t in a["trials"]]
+        assert a["overall"]["all"][key] == pytest.approx(np.mean(values))
+    # 8 steps cannot reach a 30 cm distant object: the hand is still on its way.
+    assert a["overall"]["success_rate"] == 0.0
+    assert a["overall"]["successful"]["midpoint_error_cm"] is None
+    assert 5.0 < a["overall"]["all"]["midpoint_error_cm"] < 30.0
+
+    # The same objectives from the file give the same trials; a selector changes only the mask.
+    objectives = a["objectives"]
+    objectives[1]["graspable"] = {"halfspace": {"normal": [0, 0, 1], "offset": 0.0}}
+    (tmp_path / "objectives.json").write_text(json.dumps({"objectives": objectives}))
+    out_b = tmp_path / "b.json"
+    argv = ["--objects", str(box), "--objectives", str(tmp_path / "objectives.json")]
+    assert main(common + argv + ["--json", str(out_b)]) == 0
+    b = json.loads(out_b.read_text())
+    assert b["objectives"][1]["graspable"] == objectives[1]["graspable"]
+    for ta, tb in zip(a["trials"], b["trials"], strict=True):
+        assert tb["midpoint_error_cm"] == pytest.approx(ta["midpoint_error_cm"], abs=1e-3)
+
+    # Clear errors, exit status 2.
+    assert main(common + ["--objects", str(missing)]) == 2
+    assert "no usable objects" in capsys.readouterr().err
+    assert main(["--policy", str(tmp_path / "none"), "--objects", str(box)]) == 2
+    assert "does not exist" in capsys.readouterr().err

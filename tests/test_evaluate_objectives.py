@@ -1,0 +1,258 @@
+"""Evaluation inputs, all on the host: objectives files, trial plans, the PD baseline's closed
+pose, policy-directory errors, source re-rooting and the training/validation lists."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+from graspxl_jax.env import Objective
+from graspxl_jax.errors import CheckpointError, HandError, ObjectiveError
+from graspxl_jax.evaluate import data
+from graspxl_jax.evaluate.baseline import PDBaseline, closed_pose
+from graspxl_jax.evaluate.objectives import (
+    match_objects,
+    object_seed,
+    parse_entries,
+    read_objectives,
+    to_entries,
+)
+from graspxl_jax.evaluate.policy import find_checkpoint, load_policy
+from graspxl_jax.evaluate.protocol import _chunk_length, plan_trials
+from graspxl_jax.objects import split_names
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+GOOD = {
+    "object": "procedural:mug-0100",
+    "heading": [0, 0, -2],
+    "roll": 0.5,
+    "midpoint": [0.0, 0.01, 0.6],
+    "graspable": {"part": "handle"},
+}
+
+
+def test_parse_entries_accepts_the_documented_forms(tmp_path):
+    specs = parse_entries([GOOD, {"object": "b", "heading": [1, 0, 0]}])
+    assert specs[0].heading == (0.0, 0.0, -2.0) and specs[0].roll == 0.5
+    assert specs[0].graspable == {"part": "handle"} and specs[0].midpoint == (0.0, 0.01, 0.6)
+    assert specs[1].roll is None and specs[1].midpoint is None and specs[1].graspable is None
+    path = tmp_path / "o.json"
+    path.write_text(json.dumps({"objectives": [GOOD], "overall": {"n": 1}}))  # extra keys ok
+    assert read_objectives(path) == specs[:1]
+
+
+@pytest.mark.parametrize(
+    "entry, message",
+    [
+        ({**GOOD, "colour": 1}, "unknown keys"),
+        ({k: v for k, v in GOOD.items() if k != "heading"}, "heading' is required"),
+        ({k: v for k, v in GOOD.items() if k != "object"}, "'object'"),
+        ({**GOOD, "heading": [0, 0, 0]}, "non-zero"),
+        ({**GOOD, "heading": [0, 0]}, "3 finite numbers"),
+        ({**GOOD, "midpoint": [0, float("nan"), 0]}, "3 finite numbers"),
+        ({**GOOD, "roll": "left"}, "roll must be"),
+        ({**GOOD, "graspable": "handle"}, "selector object"),
+        ("mug", "JSON object"),
+    ],
+)
+def test_parse_entries_rejects(entry, message):
+    with pytest.raises(ObjectiveError, match=message):
+        parse_entries([entry])
+
+
+def test_read_objectives_file_errors(tmp_path):
+    with pytest.raises(ObjectiveError, match="does not exist"):
+        read_objectives(tmp_path / "none.json")
+    (tmp_path / "bad.json").write_text("{heading: 1")
+    with pytest.raises(ObjectiveError, match="not valid JSON"):
+        read_objectives(tmp_path / "bad.json")
+    (tmp_path / "obj.json").write_text(json.dumps({"trials": []}))
+    with pytest.raises(ObjectiveError, match="expected a list"):
+        read_objectives(tmp_path / "obj.json")
+
+
+def test_entries_round_trip_and_matching():
+    o = Objective(
+        heading=np.array([[0, 0, -1.0], [1, 0, 0]]),
+        roll=np.array([0.25, 1.0]),
+        midpoint=np.array([[0, 0, 0.6], [0.1, 0, 0.55]]),
+        graspable=np.ones((2, 4)),
+    )
+    entries = to_entries(o, ["procedural:mug-0100", "x/y.obj"])
+    specs = parse_entries(json.loads(json.dumps({"objectives": entries})))
+    assert specs[1].heading == (1.0, 0.0, 0.0) and specs[0].roll == 0.25
+    aliases = [{"procedural:mug-0100", "mug-0100"}, {"x/y.obj", "y"}]
+    assert match_objects(specs, aliases) == [0, 1]
+    assert match_objects(
+        parse_entries([{"object": "gone", "heading": [1, 0, 0]}]), aliases, {"gone"}
+    ) == [None]
+    with pytest.raises(ObjectiveError, match="no object 'z'"):
+        match_objects(parse_entries([{"object": "z", "heading": [1, 0, 0]}]), aliases)
+    with pytest.raises(ObjectiveError, match="names 2 objects"):
+        match_objects(parse_entries([{"object": "y", "heading": [1, 0, 0]}]), [{"y"}, {"y"}])
+
+
+def test_plan_trials_file_objectives_replace_sampled_ones():
+    specs = parse_entries([{"object": "b", "heading": [1, 0, 0]}] * 2)
+    trials = plan_trials(3, 2, specs, [1, 1])
+    assert [(t.object, t.index, t.spec is not None) for t in trials] == [
+        (0, 0, False),
+        (0, 1, False),
+        (1, 0, True),
+        (1, 1, True),
+        (2, 0, False),
+        (2, 1, False),
+    ]
+    assert object_seed("abc") == object_seed("abc") != object_seed("abd")
+    assert _chunk_length(180) == 30 and _chunk_length(8) == 8 and _chunk_length(31) == 1
+
+
+def test_closed_pose_closes_flexion_and_holds_symmetric_ranges():
+    ranges = np.array([[-0.2, 1.6], [-0.35, 0.35], [-1.5, 0.1], [0.0, 1.0]])
+    closed, moving = closed_pose(ranges, 0.8, 0.2)
+    np.testing.assert_array_equal(moving, [True, False, True, True])
+    np.testing.assert_allclose(closed[moving], [-0.2 + 0.8 * 1.8, 0.1 - 0.8 * 1.6, 0.8])
+    with pytest.raises(ValueError):
+        PDBaseline(closure=1.5)
+
+
+def _fake_checkpoint(path: pathlib.Path, hand: str) -> pathlib.Path:
+    from graspxl_jax.train import checkpoint as ckpt
+    from graspxl_jax.train import train_config
+
+    path.mkdir(parents=True)
+    config = json.loads(json.dumps(train_config(hand).to_dict()))
+    (path / ckpt.CHUNK_MANIFEST).write_text(json.dumps({"identity": {"config": config}}))
+    (path / ckpt.BRAX_CONFIG).write_text("{}")
+    (path / "_METADATA").write_text("{}")
+    return path
+
+
+def test_policy_directory_errors(tmp_path):
+    with pytest.raises(CheckpointError, match="does not exist"):
+        find_checkpoint(tmp_path / "missing")
+    with pytest.raises(CheckpointError, match="neither a checkpoint"):
+        find_checkpoint(tmp_path)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "manifest.json").write_text(json.dumps({"checkpoints": []}))
+    with pytest.raises(CheckpointError, match="no finished checkpoint"):
+        find_checkpoint(run)
+    chunk = _fake_checkpoint(run / "checkpoints" / "000000000064", "mano")
+    (run / "manifest.json").write_text(json.dumps({"checkpoints": [chunk.name]}))
+    assert find_checkpoint(run) == chunk
+    with pytest.raises(HandError, match="trained for hand 'mano', not 'shadow'"):
+        load_policy(run, hand="shadow")
+    with pytest.raises(CheckpointError, match="observation/action sizes"):
+        load_policy(run)
+
+
+def test_data_root_moves_shared_sources_only(tmp_path):
+    shared = data.DEFAULT_DATA_ROOT / "objects" / "gso" / "A" / "model.obj"
+    listed = tmp_path / "l.txt"
+    listed.write_text(f"procedural:mug-0001\n{shared}\n{tmp_path / 'own.obj'}\n")
+    out = data.resolve_sources([str(listed)], tmp_path / "data")
+    assert out[0] == "procedural:mug-0001"
+    assert out[1] == str(tmp_path / "data" / "objects" / "gso" / "A" / "model.obj")
+    assert out[2] == str(tmp_path / "own.obj")
+    assert data.resolve_sources([str(listed)])[1] == str(shared)
+
+
+def _list(name: str) -> list[str]:
+    lines = (ROOT / "objects" / name).read_text().splitlines()
+    return [ln.split("#")[0].strip() for ln in lines if ln.split("#")[0].strip()]
+
+
+def test_training_and_validation_lists():
+    train, val = _list("train.txt"), _list("validation.txt")
+    assert len(train) >= 58 and len(val) >= 25
+    assert len(set(train)) == len(train) and len(set(val)) == len(val)
+    assert not set(train) & set(val)
+    for names, split in ((train, "train"), (val, "validation")):
+        procedural = [n for n in names if n.startswith("procedural:")]
+        assert procedural and set(procedural) <= set(split_names(split))
+        others = [n for n in names if not n.startswith("procedural:")]
+        assert any("pybullet_random_urdfs" in n for n in others)
+        assert any("/gso/" in n for n in others)
+    sources = data.resolve_sources([str(ROOT / "objects" / "train.txt")])
+    assert len(sources) == len(train)
+    if data.DEFAULT_DATA_ROOT.is_dir():
+        missing = [s for s in sources if not s.startswith("procedural:") and not os.path.exists(s)]
+        assert not missing
+
+
+def test_load_policy_restores_params_and_acts(tmp_path):
+    import types
+
+    import jax
+    from flax.training import orbax_utils
+    from orbax import checkpoint as ocp
+
+    from graspxl_jax.evaluate.policy import policy_controller
+    from graspxl_jax.train import apply_overrides, train_config
+    from graspxl_jax.train import checkpoint as ckpt
+
+    cfg = apply_overrides(train_config("mano"), ["network.policy_hidden_layer_sizes=(8,)"])
+    params = ckpt.params_template(cfg.network, 5, 3)
+    params = jax.tree.map(lambda x: x + 0.5, params)  # not the template's values
+    chunk = tmp_path / "checkpoints" / "000000000064"
+    save_args = orbax_utils.save_args_from_target(params)
+    ocp.PyTreeCheckpointer().save(chunk.resolve(), params, force=True, save_args=save_args)
+    manifest = dict(
+        identity=dict(config=json.loads(json.dumps(cfg.to_dict()))),
+        observation_size=5,
+        action_size=3,
+        steps_done=64,
+    )
+    (chunk / ckpt.CHUNK_MANIFEST).write_text(json.dumps(manifest))
+    (chunk / ckpt.BRAX_CONFIG).write_text("{}")
+    policy = load_policy(chunk, hand="mano")
+    assert policy.hand == "mano" and policy.observation_size == 5
+    for got, want in zip(jax.tree.leaves(policy.params), jax.tree.leaves(params), strict=True):
+        np.testing.assert_allclose(got, want)
+    assert policy.env_config().phase == "free" and policy.env_config().lift_steps == 50
+    act = policy_controller(policy)(types.SimpleNamespace(obs=np.ones((2, 5), np.float32)))
+    assert act.shape == (2, 3) and np.all(np.abs(act) <= 1.0)
+
+
+def test_pd_controller_closes_near_the_target_or_late():
+    import types
+
+    from graspxl_jax.env import default_config
+    from graspxl_jax.evaluate.baseline import pd_controller
+    from graspxl_jax.scene.build import SceneConfig, build_scene
+    from graspxl_jax.train.run import resolve_hand
+
+    hand = resolve_hand("test_train_learning:TINY_HAND")
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    cfg = default_config("free")
+    controller = pd_controller(
+        scene, cfg, PDBaseline(press=0.03, close_distance=0.03, close_latest=0.8)
+    )
+    fingers = list(scene.index.finger_actuator_ids)
+    closed = -0.2 + 0.8 * 1.8  # the tiny hand's range is [-0.2, 1.6]
+    targets = np.zeros((4, scene.mj_model.nu), np.float32)
+    targets[3, fingers] = closed - 0.3 * cfg.action_std_finger  # almost closed
+    residual = np.zeros((4, 6), np.float32)
+    residual[1, 0] = 0.028  # 2 mm short of the 3 cm press along +x
+    heading = np.array([[1, 0, 0], [1, 0, 0], [0, 0, -1], [0, 0, -1]], np.float32)
+    state = types.SimpleNamespace(
+        info={
+            "t": np.array([10, 10, 80, 10]),
+            "targets": targets,
+            "residual": residual,
+            "objective": types.SimpleNamespace(heading=heading),
+        },
+        metrics={"midpoint_error_cm": np.array([10.0, 2.0, 10.0, 1.0], np.float32)},
+    )
+    action = np.asarray(controller(state))
+    np.testing.assert_allclose(action[:, fingers], [[0, 0], [1, 1], [1, 1], [0.3, 0.3]], atol=1e-4)
+    slides = list(scene.index.wrist_actuator_ids[:3])
+    want = [[1, 0, 0], [0.4, 0, 0], [0, 0, -1], [0, 0, -1]]
+    np.testing.assert_allclose(action[:, slides], want, atol=1e-4)
+    hinges = list(scene.index.wrist_actuator_ids[3:])
+    assert np.all(action[:, hinges] == 0)

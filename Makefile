@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 HAND ?= mano
 
-.PHONY: setup test lint format bench-objects
+.PHONY: setup test test-slow lint format bench-objects
 
 setup: $(STAMP)
 
@@ -17,7 +17,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: setup
-	$(BIN)/python -m pytest -n 2 --dist loadgroup tests
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" tests
+
+# End-to-end PPO tests (CPU learning test, SIGKILL + resume): ~10 minutes on 2 cores.
+test-slow: setup
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m slow tests
 
 lint: setup
 	$(BIN)/ruff check graspxl_jax tests bench

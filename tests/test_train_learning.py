@@ -76,7 +76,7 @@ TINY_HAND = HandSpec(
 )
 
 
-pytestmark = pytest.mark.xdist_group("train")
+pytestmark = [pytest.mark.xdist_group("train"), pytest.mark.slow]
 
 # Eval reward (sum over a 12-step episode) of the untrained policy is about -0.2 (measured:
 # zero finger actions -0.19, curling both fingers at full speed -0.09).

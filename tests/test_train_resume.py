@@ -20,7 +20,7 @@ import trimesh
 
 from graspxl_jax.train import checkpoint as ckpt
 
-pytestmark = pytest.mark.xdist_group("train")
+pytestmark = [pytest.mark.xdist_group("train"), pytest.mark.slow]
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TINY = [

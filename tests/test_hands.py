@@ -137,9 +137,18 @@ def test_pd_reaches_random_target(name):
 
 @per_hand
 def test_mjx_step(name):
-    model, _ = compiled(name)
+    """One jitted MJX step of the hand alone, with the scene's contact bits (no hand-hand pairs:
+    with its own bits LEAP's 67 boxes would compile thousands of self-collision pairs)."""
+    hand = load_hand(name)
+    for g in hand.spec.geoms:
+        if g.contype or g.conaffinity:
+            g.contype, g.conaffinity = 2, 1
+    model = hand.compile()
     mx = mjx.put_model(model, impl="jax")
-    _, data = open_pose_data(name)
+    data = mujoco.MjData(model)
+    for joint, angle in hand.info.open_pose:
+        data.qpos[model.jnt_qposadr[model.joint(HAND_PREFIX + joint).id]] = angle
+    mujoco.mj_forward(model, data)
     dx = mjx.put_data(model, data, impl="jax")
     dx = dx.replace(ctrl=jnp.asarray(data.qpos[:6].tolist() + [0.0] * (model.nu - 6)))
     dx = jax.jit(mjx.step)(mx, dx)

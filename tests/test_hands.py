@@ -143,6 +143,10 @@ def test_mjx_step(name):
     for g in hand.spec.geoms:
         if g.contype or g.conaffinity:
             g.contype, g.conaffinity = 2, 1
+    # A floor 1 m below, so the model has contact pairs (MJX needs at least one).
+    hand.spec.worldbody.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.1], pos=[0, 0, -1], contype=1, conaffinity=2
+    )
     model = hand.compile()
     mx = mjx.put_model(model, impl="jax")
     data = mujoco.MjData(model)

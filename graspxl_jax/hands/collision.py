@@ -10,34 +10,8 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from scipy.spatial import ConvexHull
 
-
-def reduce_hull(points: np.ndarray, max_vertices: int) -> np.ndarray:
-    """Convex hull vertices of ``points``, thinned to at most ``max_vertices``.
-
-    Thinning is farthest-point sampling over the hull vertices, starting from the vertex farthest
-    from their centroid, so the extremes (which decide contact) are kept first.
-
-    Args:
-      points: ``(n, 3)`` points.
-      max_vertices: cap on the returned vertex count (>= 4).
-
-    Returns:
-      ``(k, 3)`` hull vertices, ``k <= max_vertices``.
-    """
-    hull = points[ConvexHull(points).vertices]
-    if len(hull) <= max_vertices:
-        return hull
-    centre = hull.mean(axis=0)
-    chosen = [int(np.argmax(np.linalg.norm(hull - centre, axis=1)))]
-    dist = np.linalg.norm(hull - hull[chosen[0]], axis=1)
-    while len(chosen) < max_vertices:
-        nxt = int(np.argmax(dist))
-        chosen.append(nxt)
-        dist = np.minimum(dist, np.linalg.norm(hull - hull[nxt], axis=1))
-    kept = hull[chosen]
-    return kept[ConvexHull(kept).vertices]
+from graspxl_jax.objects.decompose import reduce_hull
 
 
 def fit_capsule(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -109,7 +83,7 @@ def sanitize_collisions(
                 continue
             if n <= max_vertices:
                 continue
-            verts = reduce_hull(local, max_vertices)
+            verts = reduce_hull(local, max_vertices, min_thickness=1e-3)
             name = f"{geom.meshname}_hull{max_vertices}"
             if spec.mesh(name) is None:
                 spec.add_mesh(name=name, uservert=verts.ravel().tolist())

@@ -13,6 +13,7 @@ from graspxl_jax.objects import (
     ObjectAsset,
     ObjectConfig,
     ObjectError,
+    expand_sources,
     prepare,
     prepare_entry,
 )
@@ -190,6 +191,16 @@ def test_cli_writes_a_line_per_input(inputs, tmp_path):
         assert ObjectAsset.load(out / line["asset"]).id == line["id"]
         assert line["mass_kg"] > 0 and len(line["extents_m"]) == 3
     assert json.loads((out / "summary.json").read_text())["inputs"] == len(lines)
+    # The output folder is a source of its own: its ok assets, loaded as they are (no coacd).
+    sources = expand_sources([str(out)])
+    assert sorted(sources) == sorted(str(out / f"{x['asset']}.npz") for x in lines.values()
+                                     if x["status"] == "ok")  # fmt: skip
+    assert {prepare(s).id for s in sources} == {x["id"] for x in lines.values() if x["id"]}
+    (out / "assets" / "broken.npz").write_bytes(b"not a zip")
+    ok_json = next(out / f"{x['asset']}.json" for x in lines.values() if x["asset"])
+    (out / "assets" / "broken.json").write_text(ok_json.read_text())
+    line = prepare_entry(out / "assets" / "broken.npz").line
+    assert line["status"] == "failed" and line["code"] == "unreadable"
 
 
 def pathlib_name(source: str) -> str:

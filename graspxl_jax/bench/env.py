@@ -6,6 +6,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import fcntl
 import json
 import time
 
@@ -85,8 +87,13 @@ def run(
     n_pieces: int,
     repeats: int,
     profile: bool = False,
+    timing_lock: str | None = None,
 ) -> dict:
-    """Build, compile and time ``steps`` control steps of a ``batch``-world env."""
+    """Build, compile and time ``steps`` control steps of a ``batch``-world env.
+
+    ``timing_lock``: a file path; the timed part holds an exclusive lock on it, so several
+    benchmark processes can compile side by side on one machine and still time one at a time.
+    """
     t0 = time.perf_counter()
     info = hand_spec(hand)
     scene = build_scene(info, info.build(), SceneConfig(n_pieces=n_pieces))
@@ -108,14 +115,15 @@ def run(
     state, _ = roll(state, jax.random.PRNGKey(1))
     jax.block_until_ready(state.obs)
     compile_s = time.perf_counter() - t0
-    times = []
-    for r in range(repeats):
-        t0 = time.perf_counter()
-        state, rew = roll(state, jax.random.PRNGKey(2 + r))
-        jax.block_until_ready(rew)
-        times.append(time.perf_counter() - t0)
+    with _exclusive(timing_lock):
+        times = []
+        for r in range(repeats):
+            t0 = time.perf_counter()
+            state, rew = roll(state, jax.random.PRNGKey(2 + r))
+            jax.block_until_ready(rew)
+            times.append(time.perf_counter() - t0)
     best = min(times)
-    breakdown = _breakdown(env, state, steps, repeats) if profile else {}
+    breakdown = _breakdown(env, state, steps, repeats, timing_lock) if profile else {}
     dev = jax.devices()[0]
     stats = dev.memory_stats() or {}
     substeps = env.unwrapped._n_substeps
@@ -139,18 +147,33 @@ def run(
     )
 
 
-def _timed(fn, *args, repeats: int) -> float:
+@contextlib.contextmanager
+def _exclusive(path: str | None):
+    """Hold an exclusive ``flock`` on ``path`` (no-op for None)."""
+    if path is None:
+        yield
+        return
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _timed(fn, *args, repeats: int, lock: str | None = None) -> float:
     out = fn(*args)
     jax.block_until_ready(out)
     best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t0)
+    with _exclusive(lock):
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            best = min(best, time.perf_counter() - t0)
     return best
 
 
-def _breakdown(env, state, steps: int, repeats: int) -> dict:
+def _breakdown(env, state, steps: int, repeats: int, lock: str | None = None) -> dict:
     """Share of a control step spent in MJX physics and in collision detection alone.
 
     Times, on the same batch and states, ``steps`` x (substeps x ``mjx.step``) and ``steps`` x
@@ -180,8 +203,8 @@ def _breakdown(env, state, steps: int, repeats: int) -> dict:
 
     d = state.pipeline_state
     return dict(
-        physics_only_s=round(_timed(jax.jit(physics), d, repeats=repeats), 4),
-        collision_only_s=round(_timed(jax.jit(collision), d, repeats=repeats), 4),
+        physics_only_s=round(_timed(jax.jit(physics), d, repeats=repeats, lock=lock), 4),
+        collision_only_s=round(_timed(jax.jit(collision), d, repeats=repeats, lock=lock), 4),
     )
 
 
@@ -195,8 +218,22 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--profile", action="store_true", help="also time physics and collision alone")
     p.add_argument("--json", action="store_true")
+    p.add_argument(
+        "--timing-lock",
+        metavar="FILE",
+        help="time while holding a lock on FILE (parallel compiles, one timing at a time)",
+    )
     args = p.parse_args(argv)
     for b in args.batch:
-        row = run(args.hand, args.objects, b, args.steps, args.pieces, args.repeats, args.profile)
+        row = run(
+            args.hand,
+            args.objects,
+            b,
+            args.steps,
+            args.pieces,
+            args.repeats,
+            args.profile,
+            args.timing_lock,
+        )
         print(json.dumps(row) if args.json else row, flush=True)
     return 0

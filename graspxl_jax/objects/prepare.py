@@ -141,7 +141,20 @@ def as_labelled_mesh(source: Source) -> LabelledMesh:
     return load_mesh(source, clean=False)
 
 
+def is_asset_file(source) -> bool:
+    """True for the ``.npz`` of a prepared asset (with its ``.json`` beside it)."""
+    if not isinstance(source, str | pathlib.Path) or str(source).startswith(PROCEDURAL_PREFIX):
+        return False
+    path = pathlib.Path(source)
+    return path.suffix == ".npz" and path.with_suffix(".json").is_file()
+
+
 def _prepare(source, config, graspable, labels, cache_dir, use_cache):
+    if is_asset_file(source):  # already prepared (e.g. by `prepare --out DIR`): used as is
+        try:
+            return ObjectAsset.load(source), True
+        except (OSError, ValueError, KeyError) as e:
+            raise ObjectError("unreadable", f"{source}: not a readable asset: {e}") from None
     config = config or ObjectConfig()
     mesh = as_labelled_mesh(source)
     if labels is not None:

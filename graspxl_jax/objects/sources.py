@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import re
@@ -43,8 +44,21 @@ def expand_sources(srcs: list[str]) -> list[str]:
             else:
                 out.append(src)
             continue
+        if (path / "manifest.jsonl").is_file():  # a `prepare --out DIR` folder: its assets
+            out += _prepared_assets(path)
+            continue
         out += _scan_folder(path)
     return list(dict.fromkeys(out))
+
+
+def _prepared_assets(root: pathlib.Path) -> list[str]:
+    """The ``.npz`` of every ``ok`` line of a prepared folder's ``manifest.jsonl``."""
+    out = []
+    for text in (root / "manifest.jsonl").read_text().splitlines():
+        line = json.loads(text) if text.strip() else {}
+        if line.get("status") == "ok" and line.get("asset"):
+            out.append(str(root / f"{line['asset']}.npz"))
+    return out
 
 
 def _scan_folder(root: pathlib.Path) -> list[str]:

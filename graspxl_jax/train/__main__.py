@@ -34,6 +34,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
     p.add_argument("--out", metavar="DIR", help="run directory of a new run")
     p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        help="wall-time budget: stop between chunks (resumable) rather than run past it",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -83,7 +88,12 @@ def main(argv: list[str] | None = None) -> int:
                 args.out or f"runs/{cfg.hand.rsplit(':', 1)[-1]}-{time.strftime('%Y%m%d-%H%M%S')}"
             )
         manifest = train(
-            cfg, objects, run_dir, resume=bool(args.resume), progress=not args.no_progress
+            cfg,
+            objects,
+            run_dir,
+            resume=bool(args.resume),
+            progress=not args.no_progress,
+            max_seconds=None if args.max_minutes is None else 60 * args.max_minutes,
         )
     except GraspXLError as e:
         print(f"error: {e}", file=sys.stderr)

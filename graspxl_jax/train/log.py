@@ -77,6 +77,10 @@ class RunLogger:
         self._bar.set_postfix({k: f"{v:.3g}" for k, v in postfix.items() if v is not None})
         return row
 
+    def note(self, text: str) -> None:
+        """Print a line above the bar."""
+        self._bar.write(text)
+
     def close(self) -> None:
         """Flush and close every output."""
         self._bar.close()

@@ -13,6 +13,7 @@ import hashlib
 import importlib
 import json
 import pathlib
+import time
 from collections.abc import Sequence
 
 from brax.training.agents.ppo import train as ppo
@@ -144,6 +145,7 @@ def train(
     *,
     resume: bool = False,
     progress: bool = True,
+    max_seconds: float | None = None,
 ) -> dict:
     """Run the curriculum into ``run_dir``, or continue it there.
 
@@ -154,9 +156,13 @@ def train(
       resume: continue from the latest complete checkpoint; the run's hand, objects and config
         must be those given.
       progress: show the progress bar.
+      max_seconds: wall-time budget: no chunk is started that would, at the pace of the
+        previous one, end past it (the run stops between chunks, resumable; the first chunk
+        always runs).
 
     Returns:
-      The run manifest (also ``run_dir/manifest.json``).
+      The run manifest (also ``run_dir/manifest.json``); ``steps_done < total_steps`` when
+      the time budget stopped it.
 
     Raises:
       CheckpointError: resuming a missing, corrupt or mismatched run, or starting over one.
@@ -196,8 +202,14 @@ def train(
     scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
+    start, last_chunk_s = time.monotonic(), 0.0
     try:
         for chunk in chunks[done:]:
+            elapsed = time.monotonic() - start
+            if max_seconds is not None and last_chunk_s and elapsed + last_chunk_s > max_seconds:
+                logger.note(f"time budget: stop after {elapsed:.0f} s, before chunk {chunk.index}")
+                break
+            chunk_start = time.monotonic()
             env_cfg = env_config(cfg, chunk.phase)
             if env_phase != chunk.phase:
                 env = make_batched_env(scene, assets, cfg.ppo.num_envs, env_cfg)
@@ -237,6 +249,7 @@ def train(
             manifest["checkpoints"].append(path.name)
             manifest["steps_done"] = chunk.end
             ckpt.write_json_atomic(manifest_path, manifest)
+            last_chunk_s = time.monotonic() - chunk_start
     finally:
         logger.close()
     return manifest

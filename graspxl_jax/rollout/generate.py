@@ -1,0 +1,316 @@
+"""`generate`: one object, K objectives, one batch: motion, metrics, video and exports.
+
+The one function behind ``python -m graspxl_jax.rollout`` and the notebooks. Every input is
+checked before the objects pipeline and before any compile (`check_inputs`), so a bad hand,
+policy, mesh path, heading or selector fails at once with a `GraspXLError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import time
+from collections.abc import Sequence
+
+import jax
+import numpy as np
+from ml_collections import config_dict
+
+from graspxl_jax.env import WorldBatch, make_batched_env
+from graspxl_jax.env.objectives import Objective
+from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
+from graspxl_jax.hands import HandSpec
+from graspxl_jax.objects import ObjectAsset, parse_selector, prepare
+from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
+from graspxl_jax.rollout import export, video
+from graspxl_jax.rollout.controllers import ControllerChoice, choose_controller
+from graspxl_jax.rollout.motion import build_motion, metrics_summary, save_motion
+from graspxl_jax.rollout.objectives import UserObjective, rollout_objectives
+from graspxl_jax.rollout.simulate import Simulator, make_simulator
+from graspxl_jax.scene.build import SceneConfig, build_scene
+
+DEFAULT_OBJECT = "procedural:mug-0000"
+DEFAULT_OUT = "rollout_out"
+
+
+@dataclasses.dataclass(frozen=True)
+class Inputs:
+    """Checked inputs of a rollout (nothing prepared, nothing compiled yet).
+
+    Attributes:
+      hand: the hand; choice: its controller; source: the object source;
+      selector: the graspable-area selector or None; user: the user's objective parts;
+      num: K worlds; seed: objective sampling seed; config: the env config.
+    """
+
+    hand: HandSpec
+    choice: ControllerChoice
+    source: str
+    selector: dict | list | None
+    user: UserObjective
+    num: int
+    seed: int
+    config: config_dict.ConfigDict
+
+
+def resolve_source(object_path: str | None = None, object_name: str | None = None) -> str:
+    """The object source of ``--object MESH`` or ``--object-name NAME`` (default
+    `DEFAULT_OBJECT`).
+
+    Raises:
+      MeshError: both given, a missing file, or an unknown procedural name.
+    """
+    if object_path is not None and object_name is not None:
+        raise MeshError("give --object MESH or --object-name NAME, not both")
+    if object_path is not None:
+        path = pathlib.Path(object_path)
+        if not path.is_file():
+            raise MeshError(f"mesh file {path} does not exist")
+        return str(path)
+    name = (object_name or DEFAULT_OBJECT).removeprefix(PROCEDURAL_PREFIX)
+    family, _, seed = name.rpartition("-")
+    if family not in FAMILIES or not seed.isdigit():
+        raise MeshError(
+            f"unknown object name {object_name!r}: expected <family>-<seed> (e.g. mug-0000) "
+            f"with family in {sorted(FAMILIES)}"
+        )
+    return f"{PROCEDURAL_PREFIX}{family}-{int(seed):04d}"
+
+
+def check_inputs(
+    hand: str | None = None,
+    policy: str | None = None,
+    object_path: str | None = None,
+    object_name: str | None = None,
+    heading=None,
+    rotation=None,
+    midpoint=None,
+    graspable=None,
+    num: int = 1,
+    seed: int = 0,
+    overrides: Sequence[str] = (),
+) -> Inputs:
+    """Check every input of `generate` (cheap: no mesh processing, no compile).
+
+    Args:
+      hand: hand name (None: the policy's, else ``"mano"``), or ``module:ATTR``.
+      policy: a policy directory, ``"pd"``, or None (shipped policy, else PD with a warning).
+      object_path, object_name: see `resolve_source`.
+      heading, midpoint: ``"x,y,z"`` strings or 3-sequences; rotation: the roll (rad).
+      graspable: a selector (dict, list, JSON text or a ``.json`` path), or None.
+      num: K worlds (objectives); seed: sampling seed.
+      overrides: env config overrides ``key=value`` (e.g. ``grasp_steps=20``).
+
+    Raises:
+      GraspXLError: (a subclass for) the first bad input.
+    """
+    from graspxl_jax.train.config import apply_overrides
+    from graspxl_jax.train.run import resolve_hand
+
+    if hand is not None:
+        resolve_hand(hand)  # an unknown hand fails before a policy is read
+    choice = choose_controller(hand, policy)
+    spec = resolve_hand(choice.hand)
+    if isinstance(heading, str) or isinstance(midpoint, str) or isinstance(rotation, str):
+        user = UserObjective.from_strings(heading, rotation, midpoint)
+    else:
+        user = UserObjective(
+            None if heading is None else tuple(float(x) for x in heading),
+            None if rotation is None else float(rotation),
+            None if midpoint is None else tuple(float(x) for x in midpoint),
+        )
+    selector = parse_selector(graspable)
+    if selector is not None and not isinstance(selector, dict | list):
+        raise ObjectiveError(f"a graspable selector is a JSON object or list, got {selector!r}")
+    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+        raise GraspXLError(f"--num must be an integer >= 1, got {num!r}")
+    source = resolve_source(object_path, object_name)
+    cfg = choice.env_config()
+    apply_overrides(cfg, list(overrides))
+    return Inputs(spec, choice, source, selector, user, num, int(seed), cfg)
+
+
+@dataclasses.dataclass(frozen=True)
+class RolloutResult:
+    """What `generate` made.
+
+    Attributes:
+      motion: the motion arrays (as in ``motion.npz``); summary: ``metrics.json``'s content.
+      paths: written files by role (``motion``, ``metrics``, ``video``, ``gif``, ...).
+      simulator: the compiled batch and controller (replay with `replay`).
+      objective: the objectives, leaves ``(K, ...)``; asset: the object; inputs: the inputs.
+      frames: the video frames ``(F, H, W, 3)`` uint8, or None when not rendered.
+    """
+
+    motion: dict
+    summary: dict
+    paths: dict
+    simulator: Simulator = dataclasses.field(repr=False)
+    objective: Objective = dataclasses.field(repr=False)
+    asset: ObjectAsset = dataclasses.field(repr=False)
+    inputs: Inputs = dataclasses.field(repr=False)
+    frames: np.ndarray | None = dataclasses.field(default=None, repr=False)
+
+    @property
+    def env(self) -> WorldBatch:
+        return self.simulator.env
+
+
+def build(inputs: Inputs, cache_dir=None) -> tuple[ObjectAsset, Simulator]:
+    """Prepare the object, build the scene, batch and controller (no compile yet)."""
+    try:
+        asset = prepare(inputs.source, graspable=inputs.selector, cache_dir=cache_dir)
+    except GraspXLError as e:
+        raise MeshError(f"object {inputs.source}: {e}") from None
+    scene = build_scene(inputs.hand, inputs.hand.build(), SceneConfig(n_pieces=asset.n_pieces))
+    env = make_batched_env(scene, [asset], inputs.num, inputs.config)
+    controller = inputs.choice.make(env)
+    cfg = inputs.config
+    n_steps = int(cfg.grasp_steps + cfg.hold_steps + cfg.lift_steps)
+    return asset, make_simulator(env, controller, n_steps)
+
+
+def replay(simulator: Simulator, motion: dict) -> dict[str, np.ndarray]:
+    """Re-simulate a motion's saved actions from its start state.
+
+    Args:
+      simulator: a simulator of the same hand, object, config and K (e.g. ``result.simulator``,
+        or `simulator_for` of the motion).
+      motion: `build_motion` / `load_motion` arrays.
+
+    Returns:
+      The replayed frames, world-major like the motion (``qpos (K, F, nq)``, ...).
+    """
+    objective = Objective(
+        heading=motion["objective_heading"],
+        roll=motion["objective_roll"],
+        midpoint=motion["objective_midpoint"],
+        graspable=motion["objective_graspable"],
+    )
+    objective = jax.tree.map(jax.numpy.asarray, objective)
+    actions = np.swapaxes(motion["actions"], 0, 1)
+    frames = simulator.run(objective, int(motion["meta"]["seed"]), actions=actions)
+    return {k: np.swapaxes(v, 0, 1) for k, v in frames.items()}
+
+
+def simulator_for(motion: dict, cache_dir=None) -> Simulator:
+    """A simulator rebuilt from a saved motion's metadata (hand, object, selector, config, K,
+    and the controller it recorded, whose actions `replay` ignores)."""
+    from graspxl_jax.train.run import resolve_hand
+
+    meta = motion["meta"]
+    policy = meta["controller"].get("policy", "pd")
+    inputs = Inputs(
+        hand=resolve_hand(meta["hand"]),
+        choice=choose_controller(meta["hand"], policy),
+        source=meta["object"]["source"],
+        selector=meta["object"]["selector"],
+        user=UserObjective(),
+        num=int(motion["qpos"].shape[0]),
+        seed=int(meta["seed"]),
+        config=config_dict.ConfigDict(meta["env_config"]),
+    )
+    return build(inputs, cache_dir)[1]
+
+
+def generate(
+    inputs: Inputs,
+    out_dir: str | pathlib.Path | None = DEFAULT_OUT,
+    *,
+    render: bool = True,
+    export_graspxl: bool = True,
+    mesh_format: str | None = None,
+    video_size: tuple[int, int] = (480, 360),
+    cache_dir=None,
+    progress: bool = True,
+    log=print,
+) -> RolloutResult:
+    """Roll out K objectives on one object and write everything to ``out_dir``.
+
+    Files: ``motion.npz``, ``metrics.json``, ``video.mp4`` and ``video.gif`` (``render``),
+    ``graspxl/`` (the original's layout, ``export_graspxl``), ``meshes/`` (``mesh_format``
+    ``"obj"`` or ``"glb"``). ``out_dir`` None writes nothing.
+
+    Args:
+      inputs: `check_inputs`.
+      out_dir: output folder (created).
+      render: render the video; video_size: ``(width, height)`` of one world's tile.
+      export_graspxl: write the GraspXL layout; mesh_format: per-frame meshes, or None.
+      cache_dir: the objects cache (default: the pipeline's).
+      progress: show a progress bar; log: where notes go (None: nowhere).
+    """
+    log = log or (lambda *a, **k: None)
+    if inputs.choice.warning:
+        log(inputs.choice.warning)
+    times = {}
+    t0 = time.perf_counter()
+    asset, sim = build(inputs, cache_dir)
+    times["build_s"] = time.perf_counter() - t0
+    objective = rollout_objectives(sim.env, asset.id, inputs.user, inputs.seed)
+    t0 = time.perf_counter()
+    frames = sim.run(objective, inputs.seed, progress=progress)
+    times["simulate_s"] = time.perf_counter() - t0
+    cfg = inputs.config
+    meta = dict(
+        hand=inputs.choice.hand,
+        object=dict(source=inputs.source, name=asset.name, id=asset.id, selector=inputs.selector),
+        controller=inputs.choice.describe(),
+        seed=inputs.seed,
+        num=inputs.num,
+        user_objective=dataclasses.asdict(inputs.user),
+        n_steps=sim.n_steps,
+        grasp_steps=int(cfg.grasp_steps),
+        hold_steps=int(cfg.hold_steps),
+        lift_steps=int(cfg.lift_steps),
+        env_config=json.loads(json.dumps(cfg.to_dict())),
+    )
+    motion = build_motion(sim.env, frames, objective, meta)
+    motion["meta"] = meta
+    paths: dict = {}
+    rendered = None
+    model = sim.env.unwrapped.scene.mj_model
+    if out_dir is not None:
+        out = pathlib.Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        to_save = dict(motion, meta=np.array(json.dumps(meta)))
+        paths["motion"] = save_motion(out / "motion.npz", to_save)
+    if render:
+        t0 = time.perf_counter()
+        rendered = video.render_motion(model, motion, *video_size)
+        times["render_s"] = time.perf_counter() - t0
+        if out_dir is not None:
+            paths["gif"] = video.write_gif(out / "video.gif", rendered)
+            try:
+                paths["video"] = video.write_mp4(out / "video.mp4", rendered)
+            except RuntimeError as e:
+                log(f"warning: {e}; wrote only {paths['gif']}")
+            mid = rendered[min(len(rendered) - 1, int(0.85 * len(rendered)))]
+            paths["frame"] = out / "frame.png"
+            from PIL import Image
+
+            Image.fromarray(mid).save(paths["frame"])
+    if out_dir is not None:
+        if export_graspxl:
+            scene = sim.env.unwrapped.scene
+            paths["graspxl"] = export.export_graspxl(out / "graspxl", motion, asset, model, scene)
+        if mesh_format is not None:
+            paths["meshes"] = export.export_meshes(
+                out / "meshes", motion, asset, model, mesh_format
+            )
+    summary = metrics_summary(
+        motion,
+        dict(
+            hand=meta["hand"],
+            object=meta["object"],
+            controller=meta["controller"],
+            seed=inputs.seed,
+            num=inputs.num,
+            episode_steps=sim.n_steps,
+            seconds={k: round(v, 2) for k, v in times.items()},
+        ),
+    )
+    if out_dir is not None:
+        paths["metrics"] = out / "metrics.json"
+        paths["metrics"].write_text(json.dumps(summary, indent=1))
+    return RolloutResult(motion, summary, paths, sim, objective, asset, inputs, rendered)

@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: setup
-	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" tests
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" --nbmake tests notebooks
 
 # End-to-end PPO tests (CPU learning test, SIGKILL + resume): ~10 minutes on 2 cores.
 test-slow: setup
@@ -49,3 +49,25 @@ BATCH ?= 16
 # On a GPU: make bench-env HAND=mano BATCH="1024 4096 8192"
 bench-env: setup
 	$(BIN)/python -m graspxl_jax.bench env --hand $(HAND) --objects 16 --batch $(BATCH) --profile --json
+
+.PHONY: demo test-notebooks
+OUT ?= rollout_out
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+# The rollout on its defaults (shipped MANO policy, else the PD baseline; procedural:mug-0000;
+# one sampled objective): motion, metrics, MP4 + GIF and the GraspXL layout in $(OUT)/.
+# Installs headless GL (EGL) and ffmpeg from Debian packages when they are missing.
+demo: setup
+	@if command -v apt-get >/dev/null; then \
+	  pkgs=""; \
+	  ldconfig -p | grep -q libEGL_mesa || pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri libgles2"; \
+	  command -v ffmpeg >/dev/null || pkgs="$$pkgs ffmpeg"; \
+	  if [ -n "$$pkgs" ]; then $(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq $$pkgs >/dev/null; fi; \
+	fi
+	$(BIN)/python -m graspxl_jax.rollout --out $(OUT)
+	@echo "the video is $(OUT)/video.mp4 (and $(OUT)/video.gif)"
+
+# The notebooks, executed on the CPU with their small sizes (GRASPXL_NOTEBOOK_SMALL=1, set by
+# notebooks/conftest.py); `make test` runs them too.
+test-notebooks: setup
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=5 --nbmake notebooks

@@ -1,0 +1,217 @@
+"""``python -m graspxl_jax.generate --policy (DIR | pd) --objects SRC... --per-object K --out DIR
+[--shard-size S] [--batch B] [--ray [ADDRESS]] [--seed S] [--hand H] [--set key=value ...]``.
+
+Generates a grasp-motion dataset: prepares the objects (local pool or Ray), samples K
+objectives per object, rolls out grasp + hold + lift sequences in device batches sharded over
+every local device, and writes npz shards plus an index (docs/generate.md). A rerun of the same
+command resumes. Several hosts: the same command on each with ``--coordinator HOST:PORT
+--num-processes P --process-id I`` (``jax.distributed``).
+
+Also ``python -m graspxl_jax.generate merge OUT`` (rebuild index.jsonl and failures.json from
+the shards) and ``python -m graspxl_jax.generate bench ...`` (see `graspxl_jax.generate.bench`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+
+from graspxl_jax.errors import GraspXLError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The generator's argument parser."""
+    p = argparse.ArgumentParser(
+        prog="python -m graspxl_jax.generate",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--policy",
+        required=True,
+        metavar="DIR|pd",
+        help="run or checkpoint directory, or 'pd' for the PD baseline",
+    )
+    p.add_argument("--hand", help="hand (needed with pd; a policy's must match)")
+    p.add_argument("--objects", nargs="+", required=True, help="list files, folders, names")
+    p.add_argument(
+        "--per-object",
+        type=int,
+        required=True,
+        metavar="K",
+        help="objectives (sequences) per object",
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="dataset folder")
+    p.add_argument("--shard-size", type=int, default=256, metavar="S", help="sequences per shard")
+    p.add_argument(
+        "--batch",
+        type=int,
+        metavar="B",
+        help="sequences per device batch, a multiple of S (default S)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="objective seed")
+    p.add_argument(
+        "--pieces",
+        type=int,
+        default=8,
+        metavar="P",
+        help="object piece slots of the scene (objects with more fail)",
+    )
+    p.add_argument(
+        "--set",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env config overrides, e.g. grasp_steps=50",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        metavar="ADDRESS",
+        help="prepare with Ray: a private local one, or a cluster's",
+    )
+    p.add_argument(
+        "--jobs", type=int, default=1, help="local processes (or local Ray CPUs) preparing objects"
+    )
+    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    p.add_argument(
+        "--data-root",
+        default=os.environ.get("GRASPXL_DATA"),
+        help="where the lists' shared data lives (default $GRASPXL_DATA)",
+    )
+    p.add_argument("--coordinator", metavar="HOST:PORT", help="jax.distributed coordinator")
+    p.add_argument("--num-processes", type=int, help="processes (hosts) in all")
+    p.add_argument("--process-id", type=int, help="this process's number")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _check(args) -> None:
+    """Argument errors that need no JAX (exit status 2)."""
+    if args.per_object < 1 or args.shard_size < 1 or args.pieces < 1 or args.jobs < 1:
+        raise GraspXLError("--per-object, --shard-size, --pieces and --jobs must be >= 1")
+    batch = args.batch or args.shard_size
+    if batch < args.shard_size or batch % args.shard_size:
+        raise GraspXLError(f"--batch {batch} must be a multiple of --shard-size {args.shard_size}")
+    dist = (args.coordinator, args.num_processes, args.process_id)
+    if any(x is not None for x in dist) and any(x is None for x in dist):
+        raise GraspXLError("--coordinator, --num-processes and --process-id go together")
+    if args.num_processes is not None and not 0 <= args.process_id < args.num_processes:
+        raise GraspXLError("need --num-processes >= 1 and 0 <= --process-id < --num-processes")
+    if args.policy == "pd" and not args.hand:
+        raise GraspXLError("--policy pd needs --hand")
+
+
+def _distributed(args):
+    """``(process, n_processes, barrier)``; starts ``jax.distributed`` when asked."""
+    if args.coordinator is None:
+        return 0, 1, None
+    import jax
+    from jax.experimental import multihost_utils
+
+    jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
+
+    def barrier():
+        multihost_utils.sync_global_devices("graspxl_jax.generate: all shards written")
+
+    return jax.process_index(), jax.process_count(), barrier
+
+
+def unique_sources(sources: list[str]) -> list[str]:
+    """Sources without repeats (first kept): a repeat would duplicate sequences."""
+    seen, out = set(), []
+    for s in sources:
+        key = os.path.normpath(os.path.abspath(s)) if os.path.exists(s) else s
+        if key not in seen:
+            seen.add(key)
+            out.append(s)
+    return out
+
+
+def run(args) -> dict:
+    """Generate as the CLI's arguments say; returns the summary."""
+    import jax
+
+    from graspxl_jax.evaluate.data import resolve_sources
+    from graspxl_jax.generate.plan import Plan
+    from graspxl_jax.generate.run import Job, generate, print_summary
+    from graspxl_jax.rollout.controllers import choose_controller
+    from graspxl_jax.train.config import apply_overrides
+    from graspxl_jax.train.run import resolve_hand
+
+    _check(args)
+    process, n_processes, barrier = _distributed(args)
+    if not jax.config.jax_compilation_cache_dir:  # reruns and other hosts reuse compiles
+        cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
+        jax.config.update("jax_compilation_cache_dir", str(cache))
+    choice = choose_controller(args.hand, args.policy)
+    hand = resolve_hand(choice.hand)
+    cfg = choice.env_config()
+    apply_overrides(cfg, args.set)
+    resolved = resolve_sources(args.objects, args.data_root)
+    sources = unique_sources(resolved)
+    if len(sources) < len(resolved):
+        print(f"note: {len(resolved) - len(sources)} repeated sources dropped", file=sys.stderr)
+    if not sources:
+        raise GraspXLError(f"no object sources in {list(args.objects)}")
+    batch = args.batch or args.shard_size
+    plan = Plan(tuple(sources), args.per_object, args.shard_size, batch // args.shard_size)
+    job = Job(plan, hand, args.pieces, cfg, choice, args.seed, pathlib.Path(args.out))
+    summary = generate(
+        job,
+        cache_dir=args.object_cache,
+        jobs=args.jobs,
+        ray_address=args.ray,
+        process=process,
+        n_processes=n_processes,
+        barrier=barrier,
+        progress=not args.no_progress,
+    )
+    print_summary(summary)
+    return summary
+
+
+def merge_main(argv: list[str]) -> int:
+    """``merge OUT``: rebuild index.jsonl and failures.json from the shards."""
+    import json
+
+    from graspxl_jax.generate import shards
+
+    p = argparse.ArgumentParser(prog="python -m graspxl_jax.generate merge")
+    p.add_argument("out", help="dataset folder")
+    args = p.parse_args(argv)
+    path = pathlib.Path(args.out) / shards.DATASET
+    if not path.is_file():
+        print(f"error: {path} does not exist (not a dataset folder)", file=sys.stderr)
+        return 2
+    ident = json.loads(path.read_text())
+    shards.remove_stale_tmp(args.out)
+    print(json.dumps(shards.merge(args.out, ident["n_shards"], ident["sources"])))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point; returns the exit status (2 on bad arguments or a GraspXLError)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:
+        from graspxl_jax.generate.bench import main as bench_main
+
+        return bench_main(argv[1:])
+    if argv[:1] == ["merge"]:
+        return merge_main(argv[1:])
+    args = build_parser().parse_args(argv)
+    try:
+        run(args)
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    raise SystemExit(main())

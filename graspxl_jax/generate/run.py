@@ -1,0 +1,328 @@
+"""Generate a dataset: plan, skip finished shards, prepare, roll out, write, merge.
+
+`generate` is the CLI's engine. A dataset's content is a pure function of its identity
+(`identity`: sources, K, seed, shard size, shards per batch, piece slots, hand, controller,
+env config): every batch is rolled out whole with fixed N worlds, its objectives are seeded by
+object content and trial number, and a shard is written only complete (tmp + ``os.replace``).
+A rerun of the same command therefore skips the finished shards, re-runs any batch with a
+missing shard, writes only the missing ones, and ends with the same dataset as an
+uninterrupted run. A different identity in an existing folder is refused.
+
+Several processes (hosts): each makes the batches ``b % P == p`` into the same folder (shared
+storage); after a barrier process 0 merges the index. Without ``jax.distributed`` the merge can
+be repeated by anyone with ``python -m graspxl_jax.generate merge OUT``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from tqdm import tqdm
+
+from graspxl_jax.errors import GraspXLError
+from graspxl_jax.evaluate import metrics
+from graspxl_jax.generate import shards
+from graspxl_jax.generate.batch import BatchInputs, build_batch, make_sampler
+from graspxl_jax.generate.canonical import Layout
+from graspxl_jax.generate.plan import Plan
+from graspxl_jax.generate.producer import Producer
+from graspxl_jax.generate.program import Programs, padded_worlds, world_mesh
+from graspxl_jax.hands import HandSpec
+from graspxl_jax.objects import ObjectConfig, run_prepare
+from graspxl_jax.scene.build import SceneConfig, build_scene
+
+PAUSE_ENV = "GRASPXL_GENERATE_PAUSE_AFTER_SHARD"
+"""Seconds to sleep after each shard write (tests use it to SIGKILL between shards)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """Everything `generate` needs besides the objects' preparation settings.
+
+    Attributes:
+      plan: the layout (sources, K, shard size, shards per batch).
+      hand: the hand; pieces: P object piece slots of the scene.
+      cfg: the env config (grasp/hold/lift steps, ...).
+      controller: a `graspxl_jax.rollout.ControllerChoice` (policy or PD baseline).
+      seed: objective seed.
+      out: the dataset folder.
+    """
+
+    plan: Plan
+    hand: HandSpec
+    pieces: int
+    cfg: object
+    controller: object
+    seed: int
+    out: pathlib.Path
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.cfg.grasp_steps + self.cfg.hold_steps + self.cfg.lift_steps)
+
+
+def identity(job: Job) -> dict:
+    """The settings that determine a dataset's content (``dataset.json``)."""
+    return dict(
+        format=shards.FORMAT,
+        sources=list(job.plan.sources),
+        per_object=job.plan.per_object,
+        seed=job.seed,
+        shard_size=job.plan.shard_size,
+        shards_per_batch=job.plan.shards_per_batch,
+        pieces=job.pieces,
+        hand=job.hand.name,
+        controller=job.controller.describe(),
+        env_config=json.loads(job.cfg.to_json()),
+        n_steps=job.n_steps,
+        n_sequences=job.plan.n_sequences,
+        n_shards=job.plan.n_shards,
+        fields=dict(index=list(shards.INDEX_FIELDS), frames=list(shards.FRAME_FIELDS)),
+    )
+
+
+def check_identity(out: pathlib.Path, ident: dict) -> None:
+    """Write ``dataset.json``, or check that the existing one has the same identity.
+
+    Raises:
+      GraspXLError: the folder holds a dataset made with other settings.
+    """
+    path = out / shards.DATASET
+    if path.is_file():
+        try:
+            old = json.loads(path.read_text())
+        except json.JSONDecodeError as e:
+            raise GraspXLError(f"{path} is not valid JSON ({e}); remove it or pick --out") from None
+        differ = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
+        if differ:
+            raise GraspXLError(
+                f"{out} holds a dataset made with other settings ({', '.join(differ)} differ); "
+                "rerun the same command to resume it, or pick another --out"
+            )
+        return
+    if shards.finished_shards(out):
+        raise GraspXLError(f"{out} has shards but no {shards.DATASET}; pick another --out")
+    shards.write_json(path, ident)
+
+
+def _shard_arrays(
+    inputs: BatchInputs, rows: np.ndarray, frames: dict, final: dict, objective
+) -> dict[str, np.ndarray]:
+    """One shard's arrays from the batch's results; ``rows`` index the batch's real worlds."""
+    out = dict(
+        sequence=inputs.sequence[rows],
+        source_index=inputs.source_index[rows],
+        trial=inputs.trial[rows],
+        object_id=inputs.object_id[rows],
+        heading=objective.heading[rows].astype(np.float32),
+        roll=objective.roll[rows].astype(np.float32),
+        midpoint=objective.midpoint[rows].astype(np.float32),
+    )
+    for k in shards.INDEX_FIELDS[7:]:
+        v = final[k][rows]
+        out[k] = v if v.dtype == bool else v.astype(np.float32)
+    for k in shards.FRAME_FIELDS:
+        v = np.swapaxes(frames[k][:, rows], 0, 1)  # (n, F, ...)
+        out[k] = v.astype(np.uint8) if k.startswith("contact") else v.astype(np.float32)
+    return out
+
+
+def _empty_arrays(scene, n_frames: int) -> dict[str, np.ndarray]:
+    """Zero-length shard arrays of the right trailing shapes (a shard without sequences)."""
+    m, n_links = scene.mj_model, len(scene.index.link_body_ids)
+    tail = dict(
+        qpos=(m.nq,),
+        ctrl=(m.nu,),
+        action=(m.nu,),
+        wrist_pos=(3,),
+        wrist_quat=(4,),
+        object_pos=(3,),
+        object_quat=(4,),
+        contact_graspable=(n_links,),
+        contact_non_graspable=(n_links,),
+    )
+    out = {k: np.zeros((0, n_frames, *tail[k]), np.float32) for k in shards.FRAME_FIELDS}
+    for k in ("contact_graspable", "contact_non_graspable"):
+        out[k] = out[k].astype(np.uint8)
+    out.update(
+        sequence=np.zeros(0, np.int64),
+        source_index=np.zeros(0, np.int32),
+        trial=np.zeros(0, np.int32),
+        object_id=np.zeros(0, "<U1"),
+        heading=np.zeros((0, 3), np.float32),
+        roll=np.zeros(0, np.float32),
+        midpoint=np.zeros((0, 3), np.float32),
+        success=np.zeros(0, bool),
+        unstable=np.zeros(0, bool),
+    )
+    for k in shards.INDEX_FIELDS[10:]:
+        out[k] = np.zeros(0, np.float32)
+    return out
+
+
+def _shard_failures(plan: Plan, shard: int, failures: Sequence[dict]) -> list[dict]:
+    """The failed objects whose sequences shard ``shard`` would hold."""
+    seq = plan.shard_sequences(shard)
+    k = plan.per_object
+    return [
+        f
+        for f in failures
+        if f["source_index"] * k < seq.stop and (f["source_index"] + 1) * k > seq.start
+    ]
+
+
+def generate(
+    job: Job,
+    *,
+    object_config: ObjectConfig | None = None,
+    cache_dir=None,
+    jobs: int = 1,
+    ray_address: str | None = None,
+    process: int = 0,
+    n_processes: int = 1,
+    barrier=None,
+    progress: bool = True,
+) -> dict:
+    """Make (or finish) the dataset of ``job`` in ``job.out``.
+
+    Args:
+      job: what to generate.
+      object_config: the objects pipeline's settings (default: the pipeline's defaults).
+      cache_dir: the objects cache; jobs: local worker processes (or local Ray CPUs).
+      ray_address: None (no Ray), ``"local"`` or a cluster address.
+      process, n_processes: this process's part (batches ``b % n_processes == process``).
+      barrier: ``() -> None`` that returns when every process is done (None: one process).
+      progress: show a progress bar.
+
+    Returns:
+      The summary (also ``summary.json`` when this process merges).
+
+    Raises:
+      GraspXLError: a folder with another dataset; errors of the hand or the policy.
+    """
+    out, plan = job.out, job.plan
+    out.mkdir(parents=True, exist_ok=True)
+    check_identity(out, identity(job))
+    done = shards.finished_shards(out)
+    mine = [
+        b
+        for b in plan.process_batches(process, n_processes)
+        if any(j not in done for j in plan.batch_shards(b))
+    ]
+    todo = sum(
+        len(plan.shard_sequences(j)) for b in mine for j in plan.batch_shards(b) if j not in done
+    )
+    start = time.perf_counter()
+    stats = dict(shards_written=0, sequences_written=0, batches=0, device_seconds=0.0)
+    mesh = world_mesh()
+    if mine:
+        scene = build_scene(job.hand, job.hand.build(), SceneConfig(n_pieces=job.pieces))
+        n_worlds = padded_worlds(plan.batch_size, mesh.size)
+        sampler = make_sampler(job.cfg, scene.config.table_top)
+        programs = Programs(job.controller.make, job.n_steps, mesh)
+        object_config = object_config or ObjectConfig()
+
+        def prepare(sources):
+            return run_prepare(
+                sources, object_config, cache_dir=cache_dir, jobs=jobs, ray_address=ray_address
+            )
+
+        layout = Layout.of_scene(scene)
+
+        def build(b, results):
+            inputs = build_batch(plan, b, results, scene, job.cfg, sampler, job.seed, n_worlds)
+            if inputs.env is None:
+                return inputs
+            return dataclasses.replace(inputs, env=layout.apply(inputs.env))
+
+        producer = Producer(plan, mine, prepare, build)
+        bar = tqdm(total=todo, unit="seq", desc="generate", disable=not progress, smoothing=0.1)
+        pause = float(os.environ.get(PAUSE_ENV, "0") or 0)
+        for inputs in producer:
+            stats["batches"] += 1
+            _write_batch(job, inputs, done, programs, scene, stats, bar, pause)
+            elapsed = max(time.perf_counter() - start, 1e-9)
+            bar.set_postfix(
+                objects_s=f"{producer.objects_done / elapsed:.2f}",
+                failed=stats.get("failed_objects", 0),
+            )
+        bar.close()
+        stats["objects_prepared"] = producer.objects_done
+    stats["seconds"] = round(time.perf_counter() - start, 3)
+    if barrier is not None:
+        barrier()
+    summary = dict(
+        process=process,
+        n_processes=n_processes,
+        devices=mesh.size,
+        programs_compiled=len(programs) if mine else 0,
+        **stats,
+        sequences_per_s=stats["sequences_written"] / max(stats["seconds"], 1e-9),
+    )
+    if process == 0:
+        shards.remove_stale_tmp(out)
+        summary["dataset"] = shards.merge(out, plan.n_shards, plan.sources)
+        shards.write_json(out / shards.SUMMARY, summary)
+    return summary
+
+
+def _write_batch(job, inputs: BatchInputs, done, programs, scene, stats, bar, pause):
+    """Roll out one batch (unless it has no usable object) and write its missing shards."""
+    plan = job.plan
+    stats["failed_objects"] = stats.get("failed_objects", 0) + len(inputs.failures)
+    n = len(inputs.sequence)
+    if n:
+        t0 = time.perf_counter()
+        frames = programs.get(inputs.env).run(inputs.env, inputs.keys, inputs.objective)
+        stats["device_seconds"] += time.perf_counter() - t0
+        steps = {k: frames[k][1:, :n] for k in metrics.STEP_KEYS}
+        final = metrics.final_metrics(steps)
+        objective = type(inputs.objective)(*(np.asarray(x)[:n] for x in inputs.objective))
+    for j in plan.batch_shards(inputs.batch):
+        seq = plan.shard_sequences(j)
+        if j in done:
+            continue
+        rows = np.flatnonzero((inputs.sequence >= seq.start) & (inputs.sequence < seq.stop))
+        if n:
+            arrays = _shard_arrays(inputs, rows, frames, final, objective)
+        else:
+            arrays = _empty_arrays(scene, job.n_steps + 1)
+        meta = dict(
+            sequences=[seq.start, seq.stop],
+            n=len(rows),
+            failures=_shard_failures(plan, j, inputs.failures),
+        )
+        shards.write_shard(job.out, j, arrays, meta)
+        stats["shards_written"] += 1
+        stats["sequences_written"] += len(rows)
+        bar.update(len(seq))
+        if pause:
+            time.sleep(pause)
+
+
+def print_summary(summary: dict, file=sys.stdout) -> None:
+    """The end-of-run lines."""
+    s = summary
+    print(
+        f"process {s['process']}/{s['n_processes']}: {s['sequences_written']} sequences in "
+        f"{s['shards_written']} shards, {s['batches']} batches, {s['seconds']:.1f} s "
+        f"({s['sequences_per_s']:.1f} seq/s, device {s['device_seconds']:.1f} s, "
+        f"{s['devices']} devices, {s['programs_compiled']} programs)",
+        file=file,
+    )
+    d = s.get("dataset")
+    if d:
+        rate = "n/a" if d["success_rate"] is None else f"{100 * d['success_rate']:.1f} %"
+        print(
+            f"dataset: {d['n_sequences']} sequences, {d['shards_done']}/{d['n_shards']} shards, "
+            f"success {rate}, {d['n_failed_objects']} failed objects"
+            + (f", MISSING shards {d['missing_shards'][:10]}" if d["missing_shards"] else ""),
+            file=file,
+        )

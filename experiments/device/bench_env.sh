@@ -18,6 +18,9 @@ run mano-8192 --hand mano --objects 16 --batch 8192
 run mano-4096 --hand mano --objects 16 --batch 4096
 run mano-1024 --hand mano --objects 16 --batch 1024
 run mano-8192-k1 --hand mano --objects 1 --batch 8192
+# Does parallel LLVM compilation shorten the compile? (same program as mano-8192)
+XLA_FLAGS="$XLA_FLAGS --xla_gpu_enable_llvm_module_compilation_parallelism=true" \
+  run mano-8192-par --hand mano --objects 16 --batch 8192
 wait
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader >> "$OUT/bench_env.log"
 for f in /tmp/bench_env.*.err; do echo "== $f"; tail -5 "$f"; done >> "$OUT/bench_env.log"

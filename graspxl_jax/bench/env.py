@@ -9,6 +9,7 @@ import argparse
 import contextlib
 import fcntl
 import json
+import os
 import time
 
 import jax
@@ -143,6 +144,7 @@ def run(
         peak_memory_gb=round(stats.get("peak_bytes_in_use", 0) / 2**30, 3),
         finite=bool(jnp.isfinite(state.obs).all()),
         unstable_frac=float(state.metrics["unstable"].mean()),
+        xla_flags=os.environ.get("XLA_FLAGS", ""),
         **breakdown,
     )
 

@@ -23,8 +23,9 @@ FPS = 50
 
 
 def motion_camera(motion: dict, w: int) -> mujoco.MjvCamera:
-    """A fixed camera framing world ``w``'s hand (every link, every frame) and object."""
-    links = motion["link_pos"][w].reshape(-1, 3)
+    """A fixed camera framing world ``w``'s object and hand: every link from a third of the
+    motion on (the approach starts 30 cm away; framing all of it leaves the grasp small)."""
+    links = motion["link_pos"][w][len(motion["link_pos"][w]) // 3 :].reshape(-1, 3)
     pts = motion["object_points"]
     obj = []
     for f in (0, -1):

@@ -307,8 +307,9 @@ def _write_batch(job, inputs: BatchInputs, done, programs, scene, stats, bar, pa
             time.sleep(pause)
 
 
-def print_summary(summary: dict, file=sys.stdout) -> None:
-    """The end-of-run lines."""
+def print_summary(summary: dict, file=None) -> None:
+    """The end-of-run lines (to stdout by default)."""
+    file = sys.stdout if file is None else file
     s = summary
     print(
         f"process {s['process']}/{s['n_processes']}: {s['sequences_written']} sequences in "

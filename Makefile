@@ -74,3 +74,12 @@ demo: setup
 # notebooks/conftest.py); `make test` runs them too.
 test-notebooks: setup
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=5 --nbmake notebooks
+
+.PHONY: bench-generate
+GEN_BATCH ?= 1024
+PREPARE ?= 16
+
+# Full 180-step sequences/s (JSON on stdout) and Ray preprocessing objects/min on this machine.
+# On one GPU: make bench-generate HAND=mano GEN_BATCH="4096 8192" PREPARE=0
+bench-generate: setup
+	$(BIN)/python -m graspxl_jax.generate bench --hand $(HAND) --batch $(GEN_BATCH) --prepare $(PREPARE)

@@ -24,6 +24,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from graspxl_jax.env import WorldBatch
 from graspxl_jax.env.objectives import Objective
+from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.evaluate.metrics import STEP_KEYS
 from graspxl_jax.generate.canonical import leaf_axes
@@ -54,7 +55,17 @@ def structure_key(env: WorldBatch) -> tuple:
 
 
 def _view(template: WorldBatch, model_v, objects_v) -> WorldBatch:
-    """``template`` reading the given (traced) per-world model fields and objects."""
+    """``template`` reading the given (traced) per-world model fields and objects.
+
+    Relies on `WorldBatch` reading ``_batch.model_v`` and ``_objects_v`` on every call; a
+    `WorldBatch` laid out otherwise is refused rather than silently run with the first batch's
+    objects baked in.
+    """
+    if not hasattr(template, "_objects_v") or not hasattr(template._batch, "model_v"):
+        raise GraspXLError(
+            "graspxl_jax.env.WorldBatch no longer keeps per-world model_v/_objects_v; "
+            "graspxl_jax.generate.program must be updated to its new layout"
+        )
     view = copy.copy(template)
     view._batch = dataclasses.replace(template._batch, model_v=model_v)
     view._objects_v = objects_v

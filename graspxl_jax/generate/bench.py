@@ -1,0 +1,192 @@
+"""Generation benchmark: full sequences per second on the local devices, objects per minute of
+preprocessing with Ray; JSON on stdout.
+
+``python -m graspxl_jax.generate bench --hand mano --batch 4096 8192 [--repeats 2]
+[--objects 16] [--pieces 4] [--prepare N [--jobs J]]``
+
+Rollout: the generator's own device program (`graspxl_jax.generate.program`, world axis
+sharded over every local device) with the PD baseline, ``grasp + hold + lift`` control steps
+(100 + 30 + 50 by default, success computed), every frame field a shard stores copied to the
+host. Objects are `graspxl_jax.bench.env.synthetic_assets` (no coacd, no files, no network).
+The first run of a batch size includes the compile (``first_s``); sequences/s is the batch
+over the median of ``--repeats`` further runs. Preprocessing (``--prepare N``): N procedural
+objects through `run_prepare` on a private local Ray without cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+
+from graspxl_jax.errors import GraspXLError
+
+
+def rollout_bench(
+    hand_name: str,
+    batch: int,
+    n_objects: int,
+    pieces: int,
+    repeats: int,
+    steps: tuple[int, int, int],
+    seed: int = 0,
+) -> dict:
+    """Time the generator's program on ``batch`` worlds; see the module docstring."""
+    import numpy as np
+
+    from graspxl_jax.bench.env import synthetic_assets
+    from graspxl_jax.env import default_config, make_batched_env
+    from graspxl_jax.evaluate.baseline import pd_controller
+    from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
+    from graspxl_jax.generate.batch import make_sampler, sequence_keys
+    from graspxl_jax.generate.program import Program, padded_worlds, world_mesh
+    from graspxl_jax.scene.build import SceneConfig, build_scene
+    from graspxl_jax.train.run import resolve_hand
+
+    hand = resolve_hand(hand_name)
+    cfg = default_config("free")
+    cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = steps
+    n_steps = sum(steps)
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=pieces))
+    mesh = world_mesh()
+    n = padded_worlds(batch, mesh.size)
+    assets = synthetic_assets(n_objects, pieces)
+    t0 = time.perf_counter()
+    env = make_batched_env(scene, assets, n, cfg)
+    build_s = time.perf_counter() - t0
+    ids = [assets[i % n_objects].id for i in range(n)]
+    keys = sequence_keys(seed, ids, [i // n_objects for i in range(n)])
+    objective = make_sampler(cfg, scene.config.table_top)(keys, env.objects)
+    program = Program(env, pd_controller(scene, cfg), n_steps, mesh)
+    times, success = [], None
+    for _ in range(repeats + 1):
+        t0 = time.perf_counter()
+        frames = program.run(env, keys, objective)
+        times.append(time.perf_counter() - t0)
+        success = final_metrics({k: frames[k][1:] for k in STEP_KEYS})["success"]
+    median = statistics.median(times[1:])
+    return dict(
+        hand=hand.name,
+        batch=n,
+        objects=n_objects,
+        pieces=pieces,
+        steps=n_steps,
+        build_s=round(build_s, 2),
+        first_s=round(times[0], 2),
+        seconds=[round(t, 3) for t in times[1:]],
+        median_s=round(median, 3),
+        sequences_per_s=round(n / median, 2),
+        control_steps_per_s=round(n * n_steps / median, 1),
+        success_rate=float(np.mean(success)),
+    )
+
+
+def prepare_bench(n: int, jobs: int) -> dict:
+    """Objects/min of `run_prepare` on a private local Ray (no cache) over ``n`` procedural
+    objects (families in turn)."""
+    import tempfile
+
+    from graspxl_jax.objects import FAMILIES, ObjectConfig, run_prepare
+
+    families = list(FAMILIES)
+    sources = [
+        f"procedural:{families[i % len(families)]}-{i // len(families):04d}" for i in range(n)
+    ]
+    with tempfile.TemporaryDirectory() as cache:
+        t0 = time.perf_counter()
+        ok = sum(
+            r.asset is not None
+            for _, r in run_prepare(
+                sources,
+                ObjectConfig(),
+                cache_dir=cache,
+                use_cache=False,
+                jobs=jobs,
+                ray_address="local",
+            )
+        )
+        seconds = time.perf_counter() - t0
+    return dict(
+        objects=n,
+        ok=ok,
+        jobs=jobs,
+        seconds=round(seconds, 2),
+        objects_per_min=round(60 * n / seconds, 2),
+        ray="local",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m graspxl_jax.generate bench",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--hand", default="mano", help="hand name or module:ATTR")
+    p.add_argument("--batch", type=int, nargs="+", default=[1024], help="worlds per batch")
+    p.add_argument("--objects", type=int, default=16, help="synthetic objects in a batch")
+    p.add_argument("--pieces", type=int, default=4, help="piece slots (objects 1..P pieces)")
+    p.add_argument("--repeats", type=int, default=2, help="timed runs after the first")
+    p.add_argument("--steps", default="100,30,50", help="grasp,hold,lift control steps")
+    p.add_argument("--no-rollout", action="store_true", help="only the preprocessing part")
+    p.add_argument(
+        "--prepare",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also time N procedural objects through Ray (0: skip)",
+    )
+    p.add_argument("--jobs", type=int, default=os.cpu_count(), help="Ray CPUs for --prepare")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark, print one JSON object; exit status 2 on bad arguments."""
+    args = build_parser().parse_args(argv)
+    try:
+        steps = tuple(int(x) for x in args.steps.split(","))
+        if len(steps) != 3 or min(steps) < 0 or sum(steps) < 1:
+            raise ValueError
+    except ValueError:
+        print(f"error: --steps must be grasp,hold,lift counts, got {args.steps!r}", file=sys.stderr)
+        return 2
+    if min(args.batch) < 1 or args.objects < 1 or args.pieces < 1 or args.repeats < 1:
+        print("error: --batch, --objects, --pieces and --repeats must be >= 1", file=sys.stderr)
+        return 2
+    with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
+        import jax
+        import mujoco.mjx  # noqa: F401
+
+    if not jax.config.jax_compilation_cache_dir:
+        cache = os.path.join(os.path.expanduser("~"), ".cache", "graspxl_jax", "jax")
+        jax.config.update("jax_compilation_cache_dir", cache)
+    dev = jax.local_devices()
+    report = dict(
+        benchmark="graspxl_jax.generate",
+        jax=jax.__version__,
+        host=platform.node(),
+        cpus=os.cpu_count(),
+        platform=dev[0].platform,
+        device_kind=dev[0].device_kind,
+        n_devices=len(dev),
+        rollout=[],
+        prepare=None,
+    )
+    try:
+        if not args.no_rollout:
+            for b in args.batch:
+                r = rollout_bench(args.hand, b, args.objects, args.pieces, args.repeats, steps)
+                report["rollout"].append(r)
+                print(json.dumps(r), file=sys.stderr, flush=True)
+        if args.prepare:
+            report["prepare"] = prepare_bench(args.prepare, args.jobs)
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(report, indent=1))
+    return 0

@@ -61,6 +61,8 @@ def _view(template: WorldBatch, model_v, objects_v) -> WorldBatch:
     `WorldBatch` laid out otherwise is refused rather than silently run with the first batch's
     objects baked in.
     """
+    if hasattr(template, "view"):  # WorldBatch's own (arrays as arguments), where it has one
+        return template.view(model_v, objects_v)
     if not hasattr(template, "_objects_v") or not hasattr(template._batch, "model_v"):
         raise GraspXLError(
             "graspxl_jax.env.WorldBatch no longer keeps per-world model_v/_objects_v; "

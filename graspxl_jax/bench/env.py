@@ -183,30 +183,30 @@ def _breakdown(env, state, steps: int, repeats: int, lock: str | None = None) ->
     """
     from mujoco import mjx
 
-    batch = env.unwrapped
-    models, axes = env._batch.model_v, env._batch.in_axes
-    substeps = batch._n_substeps
+    substeps = env.unwrapped._n_substeps
+    index = jnp.asarray(env.object_index)
 
-    def physics(d):
+    def physics(d, index):
         def body(d, _):
-            return jax.vmap(mjx.step, in_axes=(axes, 0))(models, d), None
+            return jax.vmap(lambda i, d: mjx.step(env.world(i)[0], d))(index, d), None
 
         return jax.lax.scan(body, d, None, length=steps * substeps)[0].qpos
 
-    def collision(d):
-        def one(m, d):
+    def collision(d, index):
+        def one(i, d):
+            m = env.world(i)[0]
             return mjx.collision(m, mjx.kinematics(m, d))
 
         def body(d, _):
-            c = jax.vmap(one, in_axes=(axes, 0))(models, d)
+            c = jax.vmap(one)(index, d)
             return d.replace(qpos=d.qpos + 0.0 * c._impl.contact.dist.sum()), None
 
         return jax.lax.scan(body, d, None, length=steps * substeps)[0].qpos
 
     d = state.pipeline_state
     return dict(
-        physics_only_s=round(_timed(jax.jit(physics), d, repeats=repeats, lock=lock), 4),
-        collision_only_s=round(_timed(jax.jit(collision), d, repeats=repeats, lock=lock), 4),
+        physics_only_s=round(_timed(jax.jit(physics), d, index, repeats=repeats, lock=lock), 4),
+        collision_only_s=round(_timed(jax.jit(collision), d, index, repeats=repeats, lock=lock), 4),
     )
 
 

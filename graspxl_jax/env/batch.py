@@ -1,12 +1,15 @@
 """N worlds, each with its own object, in one vmapped env: `WorldBatch` and its object data.
 
-The per-world `mjx.Model` fields come from `graspxl_jax.scene.ObjectBatch`; the per-world
+The per-object `mjx.Model` fields come from `graspxl_jax.scene.ObjectBatch`; the per-object
 `ObjectData` (points, labels, rest pose, mass) is stacked here the same way. `WorldBatch`
-swaps both into the env inside ``jax.vmap``, so the env itself stays written for one world.
+swaps a world's rows of both into the env inside ``jax.vmap``, so the env itself stays written
+for one world.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from collections.abc import Sequence
 
 import jax
@@ -72,50 +75,105 @@ def stack_object_data(batch: ObjectBatch, assets: Sequence[ObjectAsset]) -> Obje
     return jax.tree.map(lambda *x: jnp.asarray(np.stack(x)), *rows)
 
 
+OBJECT_INDEX = "object_index"
+"""``state.info`` key: ``(N,)`` int32, the object each world holds."""
+
+
 class WorldBatch(Wrapper):
     """Vmaps a `GraspEnv` over N worlds, each with its own model fields and object data.
 
     ``reset`` takes ``(N, 2)`` keys (or one key, split N ways); ``step`` takes ``(N, U)``
     actions.
+
+    The jitted programs hold the K objects' tables (``ObjectBatch.models`` and the stacked
+    `ObjectData`, leading axis K), not N per-world copies: every world gathers its object's
+    rows by ``state.info["object_index"]``, a runtime value. So the program's size does not
+    grow with N (per-world copies closed over as constants made a 512-world step 67 MB of HLO
+    text and GPU compiles of minutes).
     """
 
     def __init__(self, env: GraspEnv, batch: ObjectBatch, objects: ObjectData):
         super().__init__(env)
         self._batch = batch
-        self._objects_v = jax.tree.map(lambda x: x[jnp.asarray(batch.assignment)], objects)
+        self._objects_k = objects
+        self._treedef = jax.tree.structure(batch.models)
+        self._model_leaves = jax.tree.leaves(batch.models)
+        self._model_axes = self._treedef.flatten_up_to(batch.in_axes)
+        self._objects_v = None  # set by `view`: per-world arrays given as arguments
+
+    def view(self, model_v, objects_v: ObjectData) -> WorldBatch:
+        """This batch reading the given per-world arrays instead of its object tables.
+
+        For programs that take the worlds' data as arguments (e.g. sharded over devices, or
+        reused across batches of other objects): ``model_v`` is ``ObjectBatch.model_v``-shaped
+        (leading axis N where ``in_axes`` is 0), ``objects_v`` per-world `ObjectData`.
+        """
+        out = copy.copy(self)
+        out._batch = dataclasses.replace(self._batch, model_v=model_v)
+        out._objects_v = objects_v
+        return out
 
     @property
     def n_worlds(self) -> int:
         return self._batch.n_worlds
 
     @property
-    def objects(self) -> ObjectData:
-        """Per-world `ObjectData`, leading axis N."""
-        return self._objects_v
+    def object_index(self) -> np.ndarray:
+        """``(N,)`` object index of each world."""
+        return np.asarray(self._batch.assignment, np.int32)
 
-    def _vmapped(self, fn, *args):
+    @property
+    def objects(self) -> ObjectData:
+        """Per-world `ObjectData`, leading axis N (for host-side use: objective sampling)."""
+        if self._objects_v is not None:
+            return self._objects_v
+        return jax.tree.map(lambda x: x[self.object_index], self._objects_k)
+
+    def world(self, i: jax.Array):
+        """The ``mjx.Model`` and `ObjectData` of object ``i`` (a scalar, traced or not)."""
+        leaves = [
+            x if a is None else x[i]
+            for x, a in zip(self._model_leaves, self._model_axes, strict=True)
+        ]
+        model = jax.tree.unflatten(self._treedef, leaves)
+        return model, jax.tree.map(lambda x: x[i], self._objects_k)
+
+    def _vmapped(self, fn, index: jax.Array, *args) -> State:
         env = self.env.unwrapped
 
-        def one(model, obj, *a):
-            env._mjx_model, env._object = model, obj
-            return fn(*a)
+        if self._objects_v is not None:  # a `view`: per-world arrays, no gather
 
-        in_axes = (self._batch.in_axes, 0) + (0,) * len(args)
-        return jax.vmap(one, in_axes=in_axes)(self._batch.model_v, self._objects_v, *args)
+            def one_view(model, obj, *a):
+                env._mjx_model, env._object = model, obj
+                return fn(*a)
+
+            in_axes = (self._batch.in_axes, 0) + (0,) * len(args)
+            state = jax.vmap(one_view, in_axes=in_axes)(self._batch.model_v, self._objects_v, *args)
+        else:
+
+            def one(i, *a):
+                env._mjx_model, env._object = self.world(i)
+                return fn(*a)
+
+            state = jax.vmap(one)(index, *args)
+        return state.replace(info={**state.info, OBJECT_INDEX: index})
+
+    def _first_index(self) -> jax.Array:
+        return jnp.asarray(self.object_index)
 
     def reset(self, rng: jax.Array) -> State:
         if rng.ndim == 1:
             rng = jax.random.split(rng, self.n_worlds)
-        return self._vmapped(self.env.reset, rng)
+        return self._vmapped(self.env.reset, self._first_index(), rng)
 
     def reset_to(self, rng: jax.Array, objective: Objective) -> State:
         """Reset every world to its own objective (leading axis N on every leaf)."""
         if rng.ndim == 1:
             rng = jax.random.split(rng, self.n_worlds)
-        return self._vmapped(self.env.reset_to, rng, objective)
+        return self._vmapped(self.env.reset_to, self._first_index(), rng, objective)
 
     def step(self, state: State, action: jax.Array) -> State:
-        return self._vmapped(self.env.step, state, action)
+        return self._vmapped(self.env.step, state.info[OBJECT_INDEX], state, action)
 
 
 def make_batched_env(

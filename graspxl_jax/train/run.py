@@ -168,7 +168,7 @@ def train(
       CheckpointError: resuming a missing, corrupt or mismatched run, or starting over one.
     """
     ensure_device_put_replicated()
-    run_dir = pathlib.Path(run_dir)
+    run_dir = pathlib.Path(run_dir).absolute()  # orbax wants absolute paths
     spec = resolve_hand(cfg.hand)
     chunks = plan_chunks(cfg)
     identity = run_identity(cfg, spec, objects)

@@ -14,7 +14,7 @@ export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
 for hand in $hands; do
   run=experiments/runs/$hand
   if [ -f "$run/manifest.json" ]; then args=(--resume "$run"); else args=(--hand "$hand" --out "$run" "$@"); fi
-  ( timeout $(( ${minutes%.*} * 60 + 60 )) python3 -m graspxl_jax.train "${args[@]}" \
+  ( timeout $(( ${minutes%.*} * 60 + 30 )) python3 -m graspxl_jax.train "${args[@]}" \
       --max-minutes "$minutes" --no-progress > "$OUT/train-$hand.log" 2>&1
     echo "train exit $?" >> "$OUT/train-$hand.log"
     tar cf "$OUT/run-$hand.tar" "$run" ) &

@@ -7,7 +7,7 @@ source experiments/device/env.sh || exit 1
 timeout 170 python3 -m graspxl_jax.generate bench --hand mano --batch 8192 --pieces 8 \
   --repeats 2 > "$OUT/bench_generate.json" 2> /tmp/bench_generate.err
 tail -5 /tmp/bench_generate.err >> "$OUT/bench_env.log"
-M=$(( (570 - (SECONDS - S)) / 60 - 1 ))
+M=$(( (${BUDGET:-570} - (SECONDS - S)) / 60 - 1 ))
 echo "training minutes: $M" >> "$OUT/bench_env.log"
 if [ "$M" -ge 2 ]; then
   bash experiments/device/train.sh "mano shadow" "$M" --objects .objs/train --steps 48000000 \

@@ -22,7 +22,7 @@ pytestmark = pytest.mark.xdist_group(f"env-{ORACLE_HAND}")
 ATOL = 2e-5
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def run():
     return rollout(ORACLE_HAND)
 

@@ -45,7 +45,7 @@ def _pre_shift(target, pts, mask, step):
     return gaps.min(1), gaps.argmin(1)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def bar():
     obj = object_data(BAR, REST)
     pts, nrm = (np.asarray(x) for x in world_points(obj))

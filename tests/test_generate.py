@@ -41,7 +41,7 @@ SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
 N_SHARDS = 5
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def inputs(tmp_path_factory):
     """The object files and the arguments every run shares."""
     tmp = tmp_path_factory.mktemp("generate")
@@ -76,7 +76,7 @@ def inputs(tmp_path_factory):
     return tmp, args
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def reference(inputs):
     """An uninterrupted run (in process: its compile fills the persistent cache)."""
     tmp, args = inputs

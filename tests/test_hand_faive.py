@@ -31,14 +31,14 @@ def _qpos(model: mujoco.MjModel, data: mujoco.MjData, joint: str) -> float:
     return float(data.qpos[model.joint(HAND_PREFIX + joint).qposadr[0]])
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def model() -> mujoco.MjModel:
     spec = mount_on_wrist(build_faive(), FAIVE)
     spec.option.timestep = TIMESTEP
     return spec.compile()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def open_data(model) -> mujoco.MjData:
     data = mujoco.MjData(model)
     _set_pose(model, data, FAIVE.open_pose)

@@ -44,12 +44,12 @@ def _set_pose(model: mujoco.MjModel, data: mujoco.MjData, pose) -> None:
     mujoco.mj_forward(model, data)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def model() -> mujoco.MjModel:
     return _mounted(build_mano())
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def open_data(model) -> mujoco.MjData:
     data = mujoco.MjData(model)
     _set_pose(model, data, MANO.open_pose)
@@ -223,7 +223,7 @@ def _write(path, obj) -> str:
     return str(path)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def synthetic(tmp_path_factory):
     arrays, joints = synthetic_mano(np.random.default_rng(1))
     return _write(tmp_path_factory.mktemp("mano") / "MANO_RIGHT.pkl", arrays), arrays, joints

@@ -40,7 +40,7 @@ def _ell() -> trimesh.Trimesh:
     return trimesh.boolean.union([a, b], engine="manifold")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def inputs(tmp_path_factory):
     d = tmp_path_factory.mktemp("inputs")
     trimesh.creation.box(BOX).export(d / "box.stl")
@@ -74,7 +74,7 @@ def coacd_calls(monkeypatch):
     return calls
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def ell_asset(inputs, tmp_path_factory):
     return prepare(inputs / "ell.obj", cache_dir=tmp_path_factory.mktemp("cache"))
 

@@ -27,7 +27,7 @@ SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
 K, T = 2, 8
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def run(tmp_path_factory):
     """The CLI's outputs: ``(out_dir, cache_dir, printed)``."""
     tmp = tmp_path_factory.mktemp("rollout")
@@ -40,12 +40,12 @@ def run(tmp_path_factory):
     return out, cache
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def motion(run):
     return load_motion(run[0] / "motion.npz")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def simulator(run, motion):
     return simulator_for(motion, cache_dir=run[1])
 

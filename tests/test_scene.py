@@ -155,17 +155,17 @@ def _assets(k: int) -> list[ObjectAsset]:
 
 
 # ---------------------------------------------------------------- fixtures and rollouts
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def scene():
     return build_scene(HAND, HAND.build())
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def assets16():
     return _assets(16)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def batch16(scene, assets16):
     return build_object_batch(scene, assets16, np.arange(16))
 
@@ -192,20 +192,20 @@ def _rollout(m: mjx.Model, d: mjx.Data):
     return jax.lax.scan(body, d, None, length=N_STEPS)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def start_data(scene, batch16):
     qpos, ctrl = _start(scene)
     d = mjx.make_data(batch16.world_model(0))
     return d.replace(qpos=jnp.asarray(qpos, d.qpos.dtype), ctrl=jnp.asarray(ctrl, d.ctrl.dtype))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def batched_run(batch16, start_data):
     run = jax.jit(jax.vmap(_rollout, in_axes=(batch16.in_axes, None)))
     return jax.device_get(run(batch16.model_v, start_data))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def single_runs(batch16, start_data):
     run = jax.jit(_rollout)
     return {w: jax.device_get(run(batch16.world_model(w), start_data)) for w in ORACLE_WORLDS}

@@ -11,7 +11,8 @@ run() {
   timeout "$LIMIT" python3 -m graspxl_jax.bench env --json --timing-lock $lock "$@" \
     >> "$OUT/bench_env.jsonl" 2> "/tmp/bench_env.$name.err" &
 }
-run shadow-8192 --hand shadow --objects 16 --batch 8192 --profile
+run shadow-8192 --hand shadow --objects 16 --batch 8192
+run shadow-8192-prof --hand shadow --objects 16 --batch 8192 --profile  # its row comes last
 run shadow-4096 --hand shadow --objects 16 --batch 4096
 run shadow-1024 --hand shadow --objects 16 --batch 1024
 run mano-8192 --hand mano --objects 16 --batch 8192

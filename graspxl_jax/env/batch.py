@@ -158,19 +158,27 @@ class WorldBatch(Wrapper):
             state = jax.vmap(one)(index, *args)
         return state.replace(info={**state.info, OBJECT_INDEX: index})
 
-    def _first_index(self) -> jax.Array:
-        return jnp.asarray(self.object_index)
+    def _first_index(self, rng: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """``(object_index, rng)`` with the index made a runtime value.
+
+        A constant index would let XLA constant-fold every per-world gather of the reset into
+        N-sized constants (on the GPU, minutes of "very slow constant folding" at N = 8192);
+        tied to the (runtime) keys by an optimization barrier, it cannot be folded.
+        """
+        return jax.lax.optimization_barrier((jnp.asarray(self.object_index), rng))
 
     def reset(self, rng: jax.Array) -> State:
         if rng.ndim == 1:
             rng = jax.random.split(rng, self.n_worlds)
-        return self._vmapped(self.env.reset, self._first_index(), rng)
+        index, rng = self._first_index(rng)
+        return self._vmapped(self.env.reset, index, rng)
 
     def reset_to(self, rng: jax.Array, objective: Objective) -> State:
         """Reset every world to its own objective (leading axis N on every leaf)."""
         if rng.ndim == 1:
             rng = jax.random.split(rng, self.n_worlds)
-        return self._vmapped(self.env.reset_to, self._first_index(), rng, objective)
+        index, rng = self._first_index(rng)
+        return self._vmapped(self.env.reset_to, index, rng, objective)
 
     def step(self, state: State, action: jax.Array) -> State:
         return self._vmapped(self.env.step, state.info[OBJECT_INDEX], state, action)

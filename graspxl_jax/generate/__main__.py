@@ -110,23 +110,6 @@ BARRIER_HOURS = 48
 """How long processes that are done wait for the others before process 0 merges."""
 
 
-def _local_mjx_models(device) -> None:
-    """Make ``mjx.put_model`` without a device put the model on ``device``.
-
-    MJX (3.x) picks ``jax.devices()[0]``, which in a multi-process run belongs to process 0;
-    every other process then holds a model it cannot read. graspxl_jax.scene calls put_model
-    without a device, so the generator redirects the choice to this process's first device.
-    """
-    from mujoco.mjx._src import io, types
-
-    resolve = io._resolve_device
-
-    def local(impl):
-        return device if types.Impl(impl) == types.Impl.JAX else resolve(impl)
-
-    io._resolve_device = local
-
-
 def _distributed(args):
     """``(process, n_processes, barrier)``; starts ``jax.distributed`` when asked.
 
@@ -139,7 +122,6 @@ def _distributed(args):
     from jax._src import distributed  # the coordination client (no public barrier without one)
 
     jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
-    _local_mjx_models(jax.local_devices()[0])
     client = distributed.global_state.client
 
     def barrier():

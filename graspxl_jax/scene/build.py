@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax
 import mujoco
 import numpy as np
 from mujoco import mjx
@@ -281,7 +282,9 @@ def _compile(
         config=config,
         spec=template,
         mj_model=m,
-        mjx_model=mjx.put_model(m, impl="jax"),
+        # This process's own device: MJX's default (jax.devices()[0]) belongs to process 0
+        # in a multi-process (jax.distributed) run.
+        mjx_model=mjx.put_model(m, device=jax.local_devices()[0], impl="jax"),
         index=build_index(m, hand, config.n_pieces),
         object_name=asset.name if asset else "placeholder",
     )

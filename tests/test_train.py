@@ -25,6 +25,7 @@ from graspxl_jax.train import (
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import device_put_replicated
 from graspxl_jax.train.config import steps_per_update
+from graspxl_jax.train.run import out_of_time
 
 pytestmark = pytest.mark.xdist_group("train")
 
@@ -210,3 +211,10 @@ def test_resume_refuses_a_mismatched_or_missing_run(tmp_path):
     with pytest.raises(CheckpointError, match="listed but missing"):
         train(cfg, objects, run, resume=True, progress=False)
     assert json.loads((run / ckpt.RUN_MANIFEST).read_text())["checkpoints"] == [f"{64:012d}"]
+
+
+def test_time_budget_stops_between_chunks():
+    assert not out_of_time(500.0, 0.0, 60.0)  # the first chunk always runs
+    assert not out_of_time(100.0, 50.0, 160.0)  # 150 s <= 160 s: one more
+    assert out_of_time(100.0, 70.0, 160.0)  # 170 s > 160 s: stop
+    assert not out_of_time(1e6, 1e6, None)  # no budget

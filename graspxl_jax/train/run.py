@@ -123,6 +123,17 @@ def _completed(run_dir: pathlib.Path, listed: list[str], chunks: list[Chunk]) ->
     return done
 
 
+def out_of_time(elapsed: float, last_chunk_s: float, max_seconds: float | None) -> bool:
+    """Whether the next chunk would end past the budget at the pace of the last one.
+
+    Args:
+      elapsed: seconds since the process started training; last_chunk_s: the last chunk's
+        duration (0 before the first chunk, which therefore always runs); max_seconds: the
+        budget, or None for none.
+    """
+    return max_seconds is not None and last_chunk_s > 0 and elapsed + last_chunk_s > max_seconds
+
+
 def _ppo_kwargs(cfg) -> dict:
     p = cfg.ppo.to_dict()
     deterministic = p.pop("deterministic_eval")
@@ -206,7 +217,7 @@ def train(
     try:
         for chunk in chunks[done:]:
             elapsed = time.monotonic() - start
-            if max_seconds is not None and last_chunk_s and elapsed + last_chunk_s > max_seconds:
+            if out_of_time(elapsed, last_chunk_s, max_seconds):
                 logger.note(f"time budget: stop after {elapsed:.0f} s, before chunk {chunk.index}")
                 break
             chunk_start = time.monotonic()

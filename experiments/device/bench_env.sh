@@ -1,28 +1,36 @@
 #!/bin/bash
-# GPU env benchmark sweep: every configuration compiles in its own process, side by side,
-# and times while holding one lock, so the timings never overlap. One JSON line per run in
-# $OUT/bench_env.jsonl, logs in $OUT/bench_env.log.  Usage (device): experiments/device/bench_env.sh
+# GPU benchmark sweep: every configuration (env throughput and the generator's sequences/s)
+# compiles in its own process, side by side, and times while holding one lock, so the timings
+# never overlap. One JSON line per env run in $OUT/bench_env.jsonl, one JSON object per
+# generator run in $OUT/bench_generate.jsonl; stderr tails in $OUT/bench.log.
+# Usage (device): [LIMIT=seconds] experiments/device/bench_env.sh
 source experiments/device/env.sh || exit 1
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several processes share the card
 LIMIT=${LIMIT:-560}
-lock=/tmp/bench_env.lock
-run() {
+lock=/tmp/bench.lock
+env_run() {
   local name=$1; shift
   timeout "$LIMIT" python3 -m graspxl_jax.bench env --json --timing-lock $lock "$@" \
-    >> "$OUT/bench_env.jsonl" 2> "/tmp/bench_env.$name.err" &
+    >> "$OUT/bench_env.jsonl" 2> "/tmp/bench.env-$name.err" &
 }
-run shadow-8192 --hand shadow --objects 16 --batch 8192
-run shadow-8192-prof --hand shadow --objects 16 --batch 8192 --profile  # its row comes last
-run shadow-4096 --hand shadow --objects 16 --batch 4096
-run shadow-1024 --hand shadow --objects 16 --batch 1024
-run mano-8192 --hand mano --objects 16 --batch 8192
-run mano-4096 --hand mano --objects 16 --batch 4096
-run mano-1024 --hand mano --objects 16 --batch 1024
-run mano-8192-k1 --hand mano --objects 1 --batch 8192
-# Does parallel LLVM compilation shorten the compile? (same program as mano-8192)
-XLA_FLAGS="$XLA_FLAGS --xla_gpu_enable_llvm_module_compilation_parallelism=true" \
-  run mano-8192-par --hand mano --objects 16 --batch 8192
+gen_run() {
+  local name=$1; shift
+  ( timeout "$LIMIT" python3 -m graspxl_jax.generate bench --timing-lock $lock "$@" \
+      > "/tmp/bench.gen-$name.json" 2> "/tmp/bench.gen-$name.err"
+    python3 -c 'import json,sys; print(json.dumps(json.load(open(sys.argv[1]))))' \
+      "/tmp/bench.gen-$name.json" >> "$OUT/bench_generate.jsonl" 2>/dev/null ) &
+}
+env_run mano-8192 --hand mano --objects 16 --batch 8192
+env_run mano-4096 --hand mano --objects 16 --batch 4096
+env_run mano-1024 --hand mano --objects 16 --batch 1024
+env_run shadow-8192 --hand shadow --objects 16 --batch 8192
+env_run shadow-4096 --hand shadow --objects 16 --batch 4096
+env_run shadow-1024 --hand shadow --objects 16 --batch 1024
+env_run mano-8192-k1 --hand mano --objects 1 --batch 8192
+gen_run mano-8192 --hand mano --batch 8192 --pieces 8 --repeats 2
+gen_run mano-16384 --hand mano --batch 16384 --pieces 8 --repeats 1
+gen_run shadow-8192 --hand shadow --batch 8192 --pieces 8 --repeats 1
 wait
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader >> "$OUT/bench_env.log"
-for f in /tmp/bench_env.*.err; do echo "== $f"; tail -5 "$f"; done >> "$OUT/bench_env.log"
-cat "$OUT/bench_env.jsonl"
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader >> "$OUT/bench.log"
+for f in /tmp/bench.*.err; do echo "== $f"; tail -4 "$f"; done >> "$OUT/bench.log"
+cat "$OUT/bench_env.jsonl" "$OUT/bench_generate.jsonl"

@@ -116,7 +116,7 @@ def run(
     state, _ = roll(state, jax.random.PRNGKey(1))
     jax.block_until_ready(state.obs)
     compile_s = time.perf_counter() - t0
-    with _exclusive(timing_lock):
+    with exclusive(timing_lock):
         times = []
         for r in range(repeats):
             t0 = time.perf_counter()
@@ -150,7 +150,7 @@ def run(
 
 
 @contextlib.contextmanager
-def _exclusive(path: str | None):
+def exclusive(path: str | None):
     """Hold an exclusive ``flock`` on ``path`` (no-op for None)."""
     if path is None:
         yield
@@ -167,7 +167,7 @@ def _timed(fn, *args, repeats: int, lock: str | None = None) -> float:
     out = fn(*args)
     jax.block_until_ready(out)
     best = float("inf")
-    with _exclusive(lock):
+    with exclusive(lock):
         for _ in range(repeats):
             t0 = time.perf_counter()
             jax.block_until_ready(fn(*args))

@@ -35,11 +35,17 @@ def rollout_bench(
     repeats: int,
     steps: tuple[int, int, int],
     seed: int = 0,
+    timing_lock: str | None = None,
 ) -> dict:
-    """Time the generator's program on ``batch`` worlds; see the module docstring."""
+    """Time the generator's program on ``batch`` worlds; see the module docstring.
+
+    ``timing_lock``: a file path; the timed runs (not the first, which compiles) hold an
+    exclusive lock on it, as `graspxl_jax.bench.env.run` does, so several benchmarks can
+    compile side by side and still time alone.
+    """
     import numpy as np
 
-    from graspxl_jax.bench.env import synthetic_assets
+    from graspxl_jax.bench.env import exclusive, synthetic_assets
     from graspxl_jax.env import default_config, make_batched_env
     from graspxl_jax.evaluate.baseline import pd_controller
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
@@ -64,10 +70,11 @@ def rollout_bench(
     objective = make_sampler(cfg, scene.config.table_top)(keys, env.objects)
     program = Program(env, pd_controller(scene, cfg), n_steps, mesh)
     times, success = [], None
-    for _ in range(repeats + 1):
-        t0 = time.perf_counter()
-        frames = program.run(env, keys, objective)
-        times.append(time.perf_counter() - t0)
+    for i in range(repeats + 1):
+        with exclusive(timing_lock if i else None):
+            t0 = time.perf_counter()
+            frames = program.run(env, keys, objective)
+            times.append(time.perf_counter() - t0)
         success = final_metrics({k: frames[k][1:] for k in STEP_KEYS})["success"]
     median = statistics.median(times[1:])
     return dict(
@@ -142,6 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="also time N procedural objects through Ray (0: skip)",
     )
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="Ray CPUs for --prepare")
+    p.add_argument(
+        "--timing-lock",
+        metavar="FILE",
+        help="time while holding a lock on FILE (parallel compiles, one timing at a time)",
+    )
     return p
 
 
@@ -180,7 +192,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if not args.no_rollout:
             for b in args.batch:
-                r = rollout_bench(args.hand, b, args.objects, args.pieces, args.repeats, steps)
+                r = rollout_bench(
+                    args.hand,
+                    b,
+                    args.objects,
+                    args.pieces,
+                    args.repeats,
+                    steps,
+                    timing_lock=args.timing_lock,
+                )
                 report["rollout"].append(r)
                 print(json.dumps(r), file=sys.stderr, flush=True)
         if args.prepare:

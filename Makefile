@@ -83,3 +83,14 @@ PREPARE ?= 16
 # On one GPU: make bench-generate HAND=mano GEN_BATCH="4096 8192" PREPARE=0
 bench-generate: setup
 	$(BIN)/python -m graspxl_jax.generate bench --hand $(HAND) --batch $(GEN_BATCH) --prepare $(PREPARE)
+
+.PHONY: experiment
+NAME ?=
+ARGS ?=
+
+# One row of the paper's tables (experiments/configs/): train or resume its policy if needed,
+# evaluate, write experiments/results/$(NAME).json. NAME=list lists them; NAME=table prints
+# docs/results.md (make experiment NAME=table ARGS="--out docs/results.md").
+experiment: setup
+	@test -n "$(NAME)" || { echo "usage: make experiment NAME=<row>|list|table [ARGS=...]"; exit 2; }
+	$(BIN)/python -m graspxl_jax.experiment $(NAME) $(ARGS)

@@ -49,7 +49,11 @@ def aliases(source: str, asset: ObjectAsset) -> set[str]:
 
 
 def prepare_objects(
-    sources: Sequence[str], cache_dir: str | pathlib.Path | None = None, jobs: int = 1
+    sources: Sequence[str],
+    cache_dir: str | pathlib.Path | None = None,
+    jobs: int = 1,
+    config: ObjectConfig | None = None,
+    graspable=None,
 ) -> tuple[list[tuple[str, ObjectAsset]], list[dict]]:
     """Prepare (or fetch from the cache) every source with the default pipeline settings.
 
@@ -59,12 +63,22 @@ def prepare_objects(
       sources: resolved sources (`resolve_sources`).
       cache_dir: the objects cache (default: the pipeline's).
       jobs: worker processes for objects not in the cache.
+      config: other pipeline settings (e.g. ``ObjectConfig(scale="objaverse:small")``).
+      graspable: a graspable-area selector applied to every source, or None.
 
     Returns:
       ``(source, asset)`` pairs of the usable objects, in source order, and one record
       ``{source, status, code, reason}`` per object that failed or was filtered.
     """
-    results = dict(run_prepare(list(sources), ObjectConfig(), cache_dir=cache_dir, jobs=jobs))
+    results = dict(
+        run_prepare(
+            list(sources),
+            config or ObjectConfig(),
+            graspable=graspable,
+            cache_dir=cache_dir,
+            jobs=jobs,
+        )
+    )
     ok, dropped = [], []
     for i, source in enumerate(sources):
         r = results[i]

@@ -31,6 +31,10 @@ from graspxl_jax.scene.build import SceneConfig, build_scene
 MAX_CHUNK = 30
 """Most control steps per jitted call (the progress bar moves once per call)."""
 
+COMPONENTS = ("heading", "roll", "midpoint")
+"""Objective components a sampled objective can give; the others take `make_objective`'s
+defaults (roll: narrowest grasp width; midpoint: graspable centroid)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class Trial:
@@ -97,8 +101,12 @@ def build_objectives(
     objects: Sequence[tuple[str, ObjectAsset]],
     seed: int,
     cache_dir=None,
+    given: Sequence[str] = COMPONENTS,
 ) -> Objective:
     """Every world's objective: sampled (seeded per object and trial) or from its spec.
+
+    ``given``: the components of sampled objectives that are kept (the heading always is);
+    the others take their defaults, as for a file entry without them (the paper's Table 7).
 
     Returns:
       `Objective` with leaves ``(N, ...)``.
@@ -111,10 +119,16 @@ def build_objectives(
     keys = trial_keys(seed, ids, [t.index for t in trials])
     out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, table_top))
     for w, trial in enumerate(trials):
-        spec = trial.spec
+        spec, (source, asset) = trial.spec, objects[trial.object]
         if spec is None:
-            continue
-        source, asset = objects[trial.object]
+            if set(given) >= set(COMPONENTS):
+                continue
+            spec = ObjectiveSpec(
+                source,
+                tuple(float(x) for x in out.heading[w]),
+                float(out.roll[w]) if "roll" in given else None,
+                tuple(float(x) for x in out.midpoint[w]) if "midpoint" in given else None,
+            )
         obj = jax.tree.map(lambda x, w=w: x[w], env.objects)
         points = np.asarray(world_points(obj)[0])
         mask = (
@@ -188,6 +202,8 @@ def evaluate(
     max_worlds: int = 4096,
     cache_dir=None,
     progress: bool = True,
+    given: Sequence[str] = COMPONENTS,
+    scene_config: SceneConfig | None = None,
 ) -> dict:
     """Evaluate a controller on objects with the paper's protocol.
 
@@ -203,6 +219,9 @@ def evaluate(
       max_worlds: most worlds per batch (each batch compiles once).
       cache_dir: objects cache (for graspable selectors of file objectives).
       progress: show a progress bar.
+      given: components of the sampled objectives kept (see `build_objectives`).
+      scene_config: scene settings (``n_pieces`` is set from the objects); None: the
+        defaults. ``SceneConfig(object_friction=None)`` takes each asset's own friction.
 
     Returns:
       ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
@@ -213,12 +232,16 @@ def evaluate(
     """
     if not objects:
         raise MeshError("no usable objects to evaluate")
+    unknown = sorted(set(given) - set(COMPONENTS))
+    if unknown or "heading" not in given:
+        raise ObjectiveError(f"given must hold 'heading' and only {COMPONENTS}, got {given}")
     trials = plan_trials(len(objects), per_object, specs, matched)
     if not trials:
         raise ObjectiveError("no trials: give --per-object >= 1 or objectives for the objects")
     assets = [a for _, a in objects]
     n_pieces = max(a.n_pieces for a in assets)
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=n_pieces))
+    scene_config = dataclasses.replace(scene_config or SceneConfig(), n_pieces=n_pieces)
+    scene = build_scene(hand, hand.build(), scene_config)
     n_steps = int(cfg.grasp_steps + cfg.hold_steps + cfg.lift_steps)
     batches = [trials[i : i + max_worlds] for i in range(0, len(trials), max_worlds)]
     start = time.perf_counter()
@@ -227,7 +250,7 @@ def evaluate(
     for batch in batches:
         assignment = np.array([t.object for t in batch])
         env = make_batched_env(scene, assets, len(batch), cfg, assignment)
-        objective = build_objectives(env, batch, objects, seed, cache_dir)
+        objective = build_objectives(env, batch, objects, seed, cache_dir, given)
         steps.append(rollout(env, make_controller(env), objective, n_steps, seed, bar))
         names = [objects[t.object][0] for t in batch]
         for entry, t in zip(to_entries(objective, names), batch, strict=True):

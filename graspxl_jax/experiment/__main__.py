@@ -1,0 +1,114 @@
+"""``python -m graspxl_jax.experiment NAME [NAME...] [--dry-run] [--steps N] ...``: run rows of
+the paper's tables (train or resume their policy if needed, then evaluate) into
+``experiments/results/<name>.json``. Names may be shell patterns (``'t6-*'``).
+
+``python -m graspxl_jax.experiment list`` lists the rows; ``python -m graspxl_jax.experiment
+table [--out docs/results.md]`` renders the tables from the result files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+
+from graspxl_jax.errors import GraspXLError
+from graspxl_jax.experiment.config import DEFAULT_CONFIGS, DEFAULT_ROOT
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The CLI's argument parser."""
+    p = argparse.ArgumentParser(prog="python -m graspxl_jax.experiment", description=__doc__)
+    p.add_argument("names", nargs="+", metavar="NAME", help="rows (or patterns), list, table")
+    p.add_argument("--dry-run", action="store_true", help="say what would run; run nothing")
+    p.add_argument("--steps", type=int, help="total training steps (a run directory of its own)")
+    p.add_argument("--max-minutes", type=float, help="stop training between chunks before this")
+    p.add_argument("--per-object", type=int, metavar="K", help="objectives per object instead")
+    who = p.add_mutually_exclusive_group()
+    who.add_argument("--policy", metavar="DIR", help="evaluate this run/checkpoint, no training")
+    who.add_argument("--shipped", action="store_true", help="evaluate graspxl_jax/policies/<hand>")
+    p.add_argument("--partial", action="store_true", help="evaluate an incomplete run anyway")
+    p.add_argument("--root", default=str(DEFAULT_ROOT), help="holds runs/ and results/")
+    p.add_argument("--configs", default=str(DEFAULT_CONFIGS), help="the row configs folder")
+    p.add_argument("--out", help="table: write here instead of stdout")
+    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
+    p.add_argument(
+        "--data-root",
+        default=os.environ.get("GRASPXL_DATA"),
+        help="where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
+    )
+    p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per eval batch")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def _list(catalogue) -> str:
+    lines = []
+    for row in catalogue.rows.values():
+        who = row.training.name if row.training else f"baseline {row.baseline}"
+        lines.append(f"{row.name:32s} {row.hand:8s} {who:28s} {row.objects.name}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point; returns the exit status (2 on a GraspXLError)."""
+    args = build_parser().parse_args(argv)
+    from graspxl_jax.experiment.config import load_catalogue
+
+    try:
+        catalogue = load_catalogue(args.configs)
+        if args.names == ["list"]:
+            print(_list(catalogue))
+            return 0
+        if args.names == ["table"]:
+            from graspxl_jax.experiment.table import render
+
+            text = render(catalogue, pathlib.Path(args.root) / "results")
+            if args.out:
+                pathlib.Path(args.out).write_text(text)
+            else:
+                sys.stdout.write(text)
+            return 0
+        rows = catalogue.select(args.names)
+        if args.dry_run:
+            from graspxl_jax.experiment.run import describe
+
+            for row in rows:
+                print(describe(row, args.root, args.steps))
+                if row.training:
+                    print(f"  shares its run with: {', '.join(catalogue.sharing(row.training))}")
+            return 0
+        import jax
+
+        if not jax.config.jax_compilation_cache_dir:  # chunks, resumes and rows reuse compiles
+            cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
+            jax.config.update("jax_compilation_cache_dir", str(cache))
+        from graspxl_jax.experiment.run import run_experiment
+
+        for row in rows:
+            run_experiment(
+                row,
+                root=args.root,
+                steps=args.steps,
+                max_minutes=args.max_minutes,
+                per_object=args.per_object,
+                policy=args.policy,
+                shipped=args.shipped,
+                partial=args.partial,
+                cache_dir=args.object_cache,
+                jobs=args.jobs,
+                data_root=args.data_root,
+                max_worlds=args.max_worlds,
+                progress=not args.no_progress,
+            )
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    raise SystemExit(main())

@@ -1,0 +1,439 @@
+"""Run one experiment row: train its policy (or resume the run) if needed, then evaluate it.
+
+Training is `graspxl_jax.train.train` into ``<root>/runs/<training name>``, shared by every row
+that names the same `Training`; evaluation is `graspxl_jax.evaluate.evaluate` with the row's
+objects, objectives and friction. The result, ``<root>/results/<row>.json``, is the evaluation's
+JSON (as ``python -m graspxl_jax.evaluate --json`` writes it) plus the row's config, the
+paper's numbers and what ran where.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import pathlib
+import socket
+import time
+
+import numpy as np
+
+from graspxl_jax.experiment.config import DEFAULT_ROOT, REPO_ROOT, ExperimentError, ObjectSet, Row
+
+RESULTS = "results"
+RUNS = "runs"
+SESSIONS = "experiment_sessions.jsonl"
+"""Per run directory: one line per training session started by this module (time, device)."""
+SHIPPED = REPO_ROOT / "graspxl_jax" / "policies"
+
+
+def _absolute(source: str) -> str:
+    """A repository-relative source as a path (procedural names and absolute paths kept)."""
+    return source if source.startswith("procedural:") else str(REPO_ROOT / source)
+
+
+def _canonical(path: str) -> str:
+    """A source as recorded in runs and results: repository-relative when beside the repo."""
+    if path.startswith("procedural:"):
+        return path
+    full = os.path.normpath(os.path.abspath(path))
+    if full.startswith(str(REPO_ROOT.parent) + os.sep):
+        return os.path.relpath(full, REPO_ROOT)
+    return full
+
+
+def expand_set(objects: ObjectSet) -> list[str]:
+    """The set's sources, expanded (list files read) and in their recorded form."""
+    from graspxl_jax.objects import expand_sources
+
+    return [_canonical(s) for s in expand_sources([_absolute(s) for s in objects.sources])]
+
+
+def prepare_set(
+    objects: ObjectSet, *, cache_dir=None, jobs: int = 1, data_root=None
+) -> tuple[list[tuple[str, object]], list[dict]]:
+    """Prepare a set through the objects pipeline (cached), with its selectors and scale.
+
+    Args:
+      objects: the set.
+      cache_dir: objects cache (default: the pipeline's).
+      jobs: processes for objects not in the cache.
+      data_root: where the shared data lives if not beside the repository.
+
+    Returns:
+      ``(source, asset)`` pairs in set order (sources as `expand_set` gives them) and the
+      records of the objects that failed or were filtered.
+    """
+    from graspxl_jax.evaluate import data
+    from graspxl_jax.objects import ObjectConfig
+
+    names = expand_set(objects)
+    paths = data.resolve_sources([_absolute(n) for n in names], data_root)
+    config = ObjectConfig(scale=objects.scale)
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(names):
+        groups.setdefault(json.dumps(objects.selector(name), sort_keys=True), []).append(i)
+    found: dict[int, object] = {}
+    dropped = []
+    for key, members in groups.items():
+        ok, bad = data.prepare_objects(
+            [paths[i] for i in members], cache_dir, jobs, config, json.loads(key)
+        )
+        by_path = {p: a for p, a in ok}
+        found.update((i, by_path[paths[i]]) for i in members if paths[i] in by_path)
+        index = {paths[i]: i for i in members}
+        dropped += [dict(d, source=names[index[d["source"]]]) for d in bad]
+    return [(names[i], found[i]) for i in sorted(found)], dropped
+
+
+def jitter_friction(objects, spread: float, seed: int, base: float):
+    """Each asset with a friction drawn uniformly in ``base +- spread``, seeded by its id.
+
+    Returns:
+      The new ``(source, asset)`` pairs and ``{source: friction}``.
+    """
+    from graspxl_jax.evaluate.objectives import object_seed
+
+    out, drawn = [], {}
+    for source, asset in objects:
+        rng = np.random.default_rng([seed, object_seed(asset.id)])
+        friction = float(base + rng.uniform(-spread, spread))
+        out.append((source, dataclasses.replace(asset, friction=friction)))
+        drawn[source] = friction
+    return out, drawn
+
+
+def run_status(run_dir: pathlib.Path) -> dict | None:
+    """``{steps_done, total_steps, checkpoints, complete}`` of a run directory, None if absent."""
+    path = pathlib.Path(run_dir) / "manifest.json"
+    if not path.is_file():
+        return None
+    m = json.loads(path.read_text())
+    done, total = int(m.get("steps_done", 0)), int(m.get("total_steps", 0))
+    return dict(
+        steps_done=done,
+        total_steps=total,
+        checkpoints=len(m.get("checkpoints", [])),
+        complete=total > 0 and done >= total,
+    )
+
+
+def device_info() -> dict:
+    """The JAX devices of this process (platform, kind, count) and the host name."""
+    import jax
+
+    devices = jax.devices()
+    return dict(
+        platform=devices[0].platform,
+        kind=devices[0].device_kind,
+        count=len(devices),
+        host=socket.gethostname(),
+    )
+
+
+def ensure_trained(
+    row: Row,
+    run_dir: pathlib.Path,
+    *,
+    steps: int | None = None,
+    max_minutes: float | None = None,
+    cache_dir=None,
+    jobs: int = 1,
+    data_root=None,
+    progress: bool = True,
+) -> dict:
+    """Train the row's run into ``run_dir``, or resume it there (a complete run is checked
+    against the row's training and returned as it is).
+
+    Returns:
+      The run manifest (``steps_done < total_steps`` when ``max_minutes`` stopped it).
+
+    Raises:
+      ExperimentError: a training object that cannot be prepared.
+      CheckpointError: a run there with other settings (hand, objects, config, steps).
+    """
+    from graspxl_jax.train import train
+
+    training = row.training
+    cfg = training.config(steps)
+    objects, dropped = prepare_set(
+        training.objects, cache_dir=cache_dir, jobs=jobs, data_root=data_root
+    )
+    if dropped:
+        listed = "; ".join(f"{d['source']}: {d['reason']}" for d in dropped[:5])
+        raise ExperimentError(f"training set {training.objects.name}: {listed}")
+    resume = (pathlib.Path(run_dir) / "manifest.json").is_file()
+    before = run_status(run_dir)
+    start = time.time()
+    manifest = train(
+        cfg,
+        objects,
+        run_dir,
+        resume=resume,
+        progress=progress,
+        max_seconds=None if max_minutes is None else 60 * max_minutes,
+    )
+    steps_before = before["steps_done"] if before else 0
+    if manifest["steps_done"] > steps_before:
+        session = dict(
+            started=time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(start)),
+            seconds=round(time.time() - start, 1),
+            steps_before=steps_before,
+            steps_after=manifest["steps_done"],
+            device=device_info(),
+        )
+        with open(pathlib.Path(run_dir) / SESSIONS, "a") as f:
+            f.write(json.dumps(session) + "\n")
+    return manifest
+
+
+def train_sessions(run_dir: pathlib.Path) -> list[dict]:
+    """The sessions `ensure_trained` recorded for a run (a torn last line is skipped)."""
+    path = pathlib.Path(run_dir) / SESSIONS
+    out = []
+    for line in path.read_text().splitlines() if path.is_file() else []:
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+def evaluate_row(
+    row: Row,
+    policy: str | pathlib.Path | None,
+    *,
+    per_object: int | None = None,
+    cache_dir=None,
+    jobs: int = 1,
+    data_root=None,
+    max_worlds: int = 4096,
+    progress: bool = True,
+) -> dict:
+    """Evaluate a policy directory (or the row's baseline) on the row's objects.
+
+    Returns:
+      The evaluation's JSON as the evaluate CLI writes it (``protocol``, ``skipped_objects``,
+      ``overall``, ``objects``, ``objectives``, ``trials``, ...), the protocol with the row's
+      given components and drawn frictions added.
+    """
+    from graspxl_jax.errors import MeshError
+    from graspxl_jax.evaluate.__main__ import _controller_setup
+    from graspxl_jax.evaluate.protocol import evaluate
+    from graspxl_jax.scene.build import SceneConfig
+    from graspxl_jax.train.config import apply_overrides
+
+    args = argparse.Namespace(
+        baseline=row.baseline, hand=row.hand, policy=None if policy is None else str(policy)
+    )
+    hand, cfg, make_controller, who = _controller_setup(args)
+    apply_overrides(cfg, row.eval_overrides)
+    objects, dropped = prepare_set(row.objects, cache_dir=cache_dir, jobs=jobs, data_root=data_root)
+    if not objects:
+        raise MeshError(f"no usable objects in set {row.objects.name} ({len(dropped)} dropped)")
+    scene_config, frictions = SceneConfig(), None
+    if row.friction_spread > 0:
+        objects, frictions = jitter_friction(
+            objects, row.friction_spread, row.seed, scene_config.object_friction
+        )
+        scene_config = dataclasses.replace(scene_config, object_friction=None)
+    k = per_object or row.per_object
+    result = evaluate(
+        hand,
+        objects,
+        cfg,
+        make_controller,
+        per_object=k,
+        seed=row.seed,
+        max_worlds=max_worlds,
+        cache_dir=cache_dir,
+        progress=progress,
+        given=row.given,
+        scene_config=scene_config,
+    )
+    protocol = dict(
+        hand=hand.name,
+        **who,
+        seed=row.seed,
+        per_object=k,
+        objectives_file=None,
+        phase=cfg.phase,
+        grasp_steps=cfg.grasp_steps,
+        hold_steps=cfg.hold_steps,
+        lift_steps=cfg.lift_steps,
+        overrides=list(row.eval_overrides),
+        given=list(row.given),
+        friction=frictions,
+    )
+    return dict(protocol=protocol, skipped_objects=dropped, **result)
+
+
+def run_experiment(
+    row: Row,
+    *,
+    root: str | pathlib.Path = DEFAULT_ROOT,
+    steps: int | None = None,
+    max_minutes: float | None = None,
+    per_object: int | None = None,
+    policy: str | pathlib.Path | None = None,
+    shipped: bool = False,
+    partial: bool = False,
+    cache_dir=None,
+    jobs: int = 1,
+    data_root=None,
+    max_worlds: int = 4096,
+    progress: bool = True,
+    log=print,
+) -> dict | None:
+    """Train (or resume, or reuse) the row's policy, evaluate it, write its result JSON.
+
+    Args:
+      row: the row.
+      root: holds ``runs/`` and ``results/``.
+      steps: total training steps instead of the config's (a run directory of its own).
+      max_minutes: stop training between chunks before this wall time (resumable).
+      per_object: objectives per object instead of the row's.
+      policy: evaluate this run or checkpoint directory instead of training.
+      shipped: evaluate the shipped policy of the row's hand instead of training.
+      partial: evaluate the latest checkpoint of an incomplete run instead of stopping.
+      cache_dir, jobs, data_root: objects preparation (see `prepare_set`).
+      max_worlds: most worlds per evaluation batch.
+      progress: progress bars.
+      log: where status lines go.
+
+    Returns:
+      The result (also ``<root>/results/<row>.json``), or None when training stopped early
+      (time budget) and ``partial`` is off.
+
+    Raises:
+      ExperimentError: conflicting policy options, a missing shipped policy.
+    """
+    root = pathlib.Path(root)
+    if sum(x for x in (policy is not None, shipped, row.baseline is not None)) > 1:
+        raise ExperimentError(f"{row.name}: give at most one of a baseline, --policy, --shipped")
+    info: dict = dict(kind=row.baseline or "run")
+    if shipped:
+        policy = SHIPPED / row.hand
+        if not policy.is_dir() or not any(policy.iterdir()):
+            raise ExperimentError(f"no shipped policy for hand {row.hand!r} in {policy}")
+        info = dict(kind="shipped")
+    elif policy is not None:
+        info = dict(kind="given")
+    elif row.training is not None:
+        run_dir = root / RUNS / row.training.run_name(steps)
+        log(f"{row.name}: training run {_canonical(str(run_dir))} (hand {row.hand})")
+        manifest = ensure_trained(
+            row,
+            run_dir,
+            steps=steps,
+            max_minutes=max_minutes,
+            cache_dir=cache_dir,
+            jobs=jobs,
+            data_root=data_root,
+            progress=progress,
+        )
+        done, total = manifest["steps_done"], manifest["total_steps"]
+        if done < total and not partial:
+            log(f"{row.name}: training stopped at {done} / {total} steps; run again to resume")
+            return None
+        policy = run_dir
+        info.update(training=row.training.name, train_sessions=train_sessions(run_dir))
+    if policy is not None:
+        status = run_status(policy) or {}
+        info.update(path=_canonical(str(policy)), **status)
+    k = per_object or row.per_object
+    log(f"{row.name}: evaluating on {row.objects.name} ({k} objectives per object)")
+    evaluation = evaluate_row(
+        row,
+        policy,
+        per_object=per_object,
+        cache_dir=cache_dir,
+        jobs=jobs,
+        data_root=data_root,
+        max_worlds=max_worlds,
+        progress=progress,
+    )
+    if policy is not None:
+        info["steps_done"] = evaluation["protocol"].get("steps_done", info.get("steps_done"))
+        info["checkpoint"] = _canonical(evaluation["protocol"]["policy"])
+    result = dict(
+        experiment=row.name,
+        row=row.to_dict(),
+        paper=row.paper,
+        paper_source=row.source,
+        policy=info,
+        device=device_info(),
+        created=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        **evaluation,
+    )
+    path = root / RESULTS / f"{row.name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(result, indent=1))
+    os.replace(tmp, path)
+    overall = result["overall"]
+    log(
+        f"{row.name}: success {100 * overall['success_rate']:.1f} % over {overall['n']} trials "
+        f"-> {_canonical(str(path))}"
+    )
+    return result
+
+
+def describe(row: Row, root: str | pathlib.Path = DEFAULT_ROOT, steps: int | None = None) -> str:
+    """What `run_experiment` would do for ``row`` (the dry run): no training, no preparation.
+
+    Raises:
+      GraspXLError: the row's training overrides do not apply to ``train_config``.
+    """
+    from graspxl_jax.train.config import plan_chunks
+
+    root = pathlib.Path(root)
+    lines = [f"experiment {row.name}: {row.source}"]
+    if row.baseline:
+        lines.append(f"  policy: baseline {row.baseline}, hand {row.hand}")
+    else:
+        t = row.training
+        cfg = t.config(steps)
+        chunks = plan_chunks(cfg)
+        phases = {ph: sum(c.phase == ph for c in chunks) for ph in ("fixed", "free")}
+        run_dir = root / RUNS / t.run_name(steps)
+        status = run_status(run_dir)
+        state = (
+            "absent: train"
+            if status is None
+            else f"{status['steps_done']} / {status['total_steps']} steps: "
+            + ("complete, reuse" if status["complete"] else "resume")
+        )
+        lines += [
+            f"  policy: training {t.name}, hand {t.hand}, run {_canonical(str(run_dir))} ({state})",
+            f"    objects: {t.objects.name} = {', '.join(t.objects.sources)}",
+            f"    overrides: {' '.join(t.overrides) or '(none)'}; {cfg.total_steps} steps, "
+            f"{len(chunks)} chunks ({phases['fixed']} fixed, {phases['free']} free)",
+        ]
+    lines += [
+        f"  evaluation: {row.objects.name} = {', '.join(row.objects.sources)}"
+        f" (scale {row.objects.scale}), {row.per_object} objectives per object, "
+        f"given {'+'.join(row.given)}"
+        + (f", friction +-{row.friction_spread}" if row.friction_spread else ""),
+        f"  paper: {row.paper or 'no number'}",
+        f"  differs: {row.differs}",
+        f"  result: {_canonical(str(result_path(row.name, root)))}",
+    ]
+    return "\n".join(lines)
+
+
+def result_path(name: str, root: str | pathlib.Path = DEFAULT_ROOT) -> pathlib.Path:
+    """Where the result JSON of row ``name`` goes."""
+    return pathlib.Path(root) / RESULTS / f"{name}.json"
+
+
+def load_results(results_dir: str | pathlib.Path) -> dict[str, dict]:
+    """Every ``<name>.json`` of a results folder, by name (unreadable files are skipped)."""
+    out = {}
+    for path in sorted(pathlib.Path(results_dir).glob("*.json")):
+        try:
+            out[path.stem] = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+    return out

@@ -1,0 +1,311 @@
+"""Experiments (graspxl_jax.experiment): the row configs, names, the dry run and the tables of
+docs/results.md, all without a JAX compile; one slow end-to-end run (tiny hand, a one-piece
+box, 2048 training steps) through training, a shared run, evaluation and the result JSON."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import textwrap
+
+import pytest
+
+from graspxl_jax.env.config import default_config
+from graspxl_jax.experiment import ExperimentError, load_catalogue, render
+from graspxl_jax.experiment.__main__ import main
+from graspxl_jax.experiment.config import COMPONENTS, Row
+from graspxl_jax.experiment.run import describe, expand_set, jitter_friction, run_status
+from graspxl_jax.train.config import apply_overrides, env_config, plan_chunks
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "objects"
+CATALOGUE = load_catalogue()
+
+
+def test_every_config_loads_and_its_overrides_apply():
+    rows = CATALOGUE.rows
+    assert len(rows) >= 28
+    trainings = CATALOGUE.trainings()
+    assert {t.hand for t in trainings.values()} == {"mano", "shadow", "allegro", "faive", "leap"}
+    for training in trainings.values():
+        cfg = training.config()
+        chunks = plan_chunks(cfg)
+        for phase in {c.phase for c in chunks}:
+            env_config(cfg, phase)
+        if "curriculum.fixed_fraction=0.0" in training.overrides:
+            assert {c.phase for c in chunks} == {"free"}  # w/o curriculum: phase free only
+        else:
+            assert [c.phase for c in chunks][:1] == ["fixed"] and chunks[-1].phase == "free"
+        assert training.config(4096).total_steps == 4096
+    ablations = {t.name: t.config() for t in trainings.values()}
+    assert ablations["tables-mano-no-guidance"].env.guidance is False
+    assert ablations["tables-mano-no-distance"].env.distance_features is False
+    assert ablations["tables-faive"].ppo.num_envs == 2048  # the hand's own override survives
+    for row in rows.values():
+        apply_overrides(default_config("free"), row.eval_overrides)
+        assert row.name in describe(row)
+        if row.paper is not None:
+            assert row.source.startswith("paper")
+    # Rows that differ only in evaluation share one run: 8 trainings for 26 policy rows.
+    assert len(trainings) == 8
+    assert len(CATALOGUE.sharing(rows["t2-ours-mesh"].training)) == 12
+    assert rows["t7-direction-mesh"].given == ("heading",)
+    assert rows["friction-random"].friction_spread == pytest.approx(0.3)
+    assert {rows[f"t3-{s}"].objects.scale for s in ("small", "medium", "large")} == {
+        "objaverse:small",
+        "objaverse:medium",
+        "objaverse:large",
+    }
+    # Every row is in a table; the paper's Table 2 numbers are FACTS.md's.
+    shown = set()
+    for table in CATALOGUE.tables:
+        for line in table.lines:
+            for cell in line.cells:
+                shown.update((cell,) if isinstance(cell, str) else cell or ())
+    assert shown == set(rows)
+    assert rows["t2-ours-procedural"].paper == dict(
+        success=95.0, midpoint_cm=2.85, heading_rad=0.270, rotation_rad=0.306, contact=86.7
+    )
+    assert rows["t2-pd-mesh"].paper["success"] == 21.9
+
+
+def test_object_sets_are_disjoint_and_part_labels_exist():
+    from graspxl_jax.objects import make_procedural
+
+    train = CATALOGUE.rows["t2-ours-mesh"].training.objects
+    train_names = set(expand_set(train))
+    assert len(train_names) == 65
+    for row in CATALOGUE.rows.values():
+        names = expand_set(row.objects)
+        assert names and not train_names & set(names), row.name
+    procedural = expand_set(CATALOGUE.rows["t2-ours-procedural"].objects)
+    mesh = expand_set(CATALOGUE.rows["t2-ours-mesh"].objects)
+    assert len(procedural) == 120 and len(mesh) == 90
+    assert all(m.startswith("../shared/objects/pybullet_random_urdfs/") for m in mesh)
+    if SHARED.is_dir():
+        assert all((ROOT / m).is_file() for m in mesh)
+    for family, selector in train.graspable.items():
+        parts = set(make_procedural(f"{family}-0110").part_names)
+        named = selector.get("part") or selector["not"]["part"]
+        assert named in parts, (family, parts)
+    assert train.selector("procedural:wine_glass-0003") == {"part": "stem"}
+    assert train.selector(mesh[0]) is None
+
+
+def test_unknown_names_and_bad_rows(capsys, tmp_path):
+    with pytest.raises(ExperimentError, match="known: t2-ours-procedural"):
+        CATALOGUE.row("t9-nothing")
+    with pytest.raises(ExperimentError, match="unknown experiment"):
+        CATALOGUE.select(["t9-*"])
+    assert [r.name for r in CATALOGUE.select(["t6-*-mesh"])] == [
+        "t6-no-guidance-mesh",
+        "t6-no-distance-mesh",
+        "t6-no-curriculum-mesh",
+    ]
+    assert main(["t9-nothing", "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown experiment 't9-nothing'" in err and "friction-random" in err
+
+    row = CATALOGUE.rows["t2-ours-mesh"]
+    base = dict(objects=row.objects, per_object=5, paper=None, source="", differs="")
+    with pytest.raises(ExperimentError, match="exactly one"):
+        Row("x", **base)
+    with pytest.raises(ExperimentError, match="needs a hand"):
+        Row("x", baseline="pd", **base)
+    with pytest.raises(ExperimentError, match="given"):
+        Row("x", training=row.training, given=("roll",), **base)
+    with pytest.raises(ExperimentError, match="not"):
+        Row("table", training=row.training, **base)
+    with pytest.raises(ExperimentError, match="does not exist"):
+        load_catalogue(tmp_path / "none")
+    (tmp_path / "bad.py").write_text("ROWS = [1 / 0]\n")
+    with pytest.raises(ExperimentError, match="bad.py does not load"):
+        load_catalogue(tmp_path)
+
+
+def test_dry_run_list_and_friction_draws(capsys, tmp_path):
+    assert main(["t2-ours-mesh", "t2-pd-mesh", "--dry-run", "--root", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "absent: train" in out and "10 chunks (8 fixed, 2 free)" in out
+    assert "shares its run with: t2-ours-procedural" in out and "baseline pd" in out
+    assert main(["t2-ours-mesh", "--dry-run", "--steps", "262144", "--root", str(tmp_path)]) == 0
+    assert "tables-mano-steps262144" in capsys.readouterr().out
+    assert main(["list"]) == 0
+    assert "tables-mano-no-curriculum" in capsys.readouterr().out
+    assert run_status(tmp_path / "none") is None
+
+    # jitter_friction reads the id and replaces the friction: any dataclass with both will do.
+    asset = dataclasses.make_dataclass("A", [("id", str), ("friction", float)])
+    pairs = [("a", asset("id-a", 3.0)), ("b", asset("id-b", 3.0))]
+    out1, drawn = jitter_friction(pairs, 0.3, 0, 3.0)
+    out2, again = jitter_friction(pairs[::-1], 0.3, 0, 3.0)
+    assert drawn == again and drawn["a"] != drawn["b"]  # by object, not by place in the list
+    assert all(2.7 <= f <= 3.3 for f in drawn.values())
+    assert out1[0][1].friction == drawn["a"] and pairs[0][1].friction == 3.0
+
+
+def _fake_result(name: str, success: list[bool], midpoint: list[float]) -> dict:
+    trials = [
+        dict(
+            object="o",
+            trial=i,
+            success=s,
+            unstable=False,
+            lift=0.1,
+            midpoint_error_cm=m,
+            heading_error_rad=0.1,
+            heading_chord=0.1,
+            rotation_error_rad=0.2,
+            contact_ratio=0.5,
+        )
+        for i, (s, m) in enumerate(zip(success, midpoint, strict=True))
+    ]
+    mean = sum(midpoint) / len(midpoint)
+    won = [m for s, m in zip(success, midpoint, strict=True) if s]
+    errors = dict(heading_error_rad=0.1, heading_chord=0.1, rotation_error_rad=0.2)
+    return dict(
+        experiment=name,
+        overall=dict(
+            n=len(trials),
+            n_success=sum(success),
+            n_unstable=0,
+            success_rate=sum(success) / len(success),
+            all=dict(midpoint_error_cm=mean, contact_ratio=0.5, **errors),
+            successful=dict(
+                midpoint_error_cm=sum(won) / len(won) if won else None,
+                contact_ratio=0.5 if won else None,
+                **(errors if won else dict.fromkeys(errors)),
+            ),
+        ),
+        trials=trials,
+        policy=dict(kind="run", steps_done=200_015_872, checkpoint="experiments/runs/x"),
+        device=dict(kind="NVIDIA H100 80GB HBM3", count=1),
+        created="2030-01-01T00:00:00",
+        seconds=12.5,
+        skipped_objects=[],
+    )
+
+
+def test_results_table_from_fake_results(tmp_path):
+    results = tmp_path / "results"
+    results.mkdir()
+    fakes = {
+        "t2-ours-procedural": ([True, True, False, True], [1.0, 2.0, 3.0, 6.0]),
+        "t7-direction-mesh": ([True, False], [4.0, 8.0]),
+        "t3-small": ([True, True], [1.0, 1.0]),
+        "t3-medium": ([False, False], [3.0, 3.0]),
+        "t3-large": ([True, False, False, False], [2.0, 2.0, 2.0, 2.0]),
+    }
+    for name, (success, midpoint) in fakes.items():
+        (results / f"{name}.json").write_text(json.dumps(_fake_result(name, success, midpoint)))
+    (results / "broken.json").write_text("{")  # skipped
+    text = render(CATALOGUE, results)
+    lines = text.splitlines()
+    ours = [ln for ln in lines if "`t2-ours-procedural` |" in ln and "| ours |" in ln]
+    # Table 2, and the same row as MANO / Ours / Dir.+Rot.+Mid. of Tables 5, 6 and 7.
+    assert len(ours) == 4
+    assert ours[0].startswith("|  | ours | 75.0 | 3.00 | 0.100 | 0.200 | 50.0 | 4 | 200.0 M |")
+    successful = lines[lines.index(ours[0]) + 1]
+    assert successful.startswith("|  | ours, successful trials | 75.0 | 3.00 |")
+    # Table 7 direction only: no midpoint or rotation error, neither ours nor the paper's.
+    direction = [ln for ln in lines if "`t7-direction-mesh` |" in ln][0]
+    assert direction.startswith("|  | ours | 50.0 | — | 0.100 | — | 2 |")
+    paper_line = lines[lines.index(direction) - 1]
+    assert paper_line.startswith("| Direction | paper | 82.5 | — | 0.268 | — |")
+    # Table 3's average pools the trials of its three rows: 3 of 8 succeed, midpoint 2.0 cm.
+    average = [ln for ln in lines if "`t3-small`, `t3-medium`, `t3-large` |" in ln][0]
+    assert average.startswith("|  | ours | 37.5 | 2.00 | 0.100 | 0.200 | 8 |")
+    assert "| Average | paper | 82.2 | 3.32 | 0.279 | 0.319 |" in text
+    # Rows without a result say so; no number of ours appears for them.
+    pd = [ln for ln in lines if "`t2-pd-procedural` |" in ln][0]
+    assert pd.startswith("|  | ours | not run | not run | not run | not run | not run |")
+    assert "- `t2-ours-procedural` (`make experiment NAME=t2-ours-procedural`): run 2030" in text
+    assert "1x NVIDIA H100 80GB HBM3" in text
+    assert "- `t5-leap-mesh` (`make experiment NAME=t5-leap-mesh`): not run." in text
+    # The friction table shows the paper's "original" 81.6 % for the same run as Table 2's 81.0.
+    assert "| Original experiment | paper | 81.6 | — |" in text
+    empty = render(CATALOGUE, tmp_path / "nothing")
+    assert "| ours | not run" in empty and "| ours | 75.0" not in empty
+
+
+def test_docs_results_md_is_rendered_from_the_results():
+    """docs/results.md is what `python -m graspxl_jax.experiment table` writes."""
+    expected = render(CATALOGUE, ROOT / "experiments" / "results")
+    assert (ROOT / "docs" / "results.md").read_text() == expected
+
+
+TINY_CONFIG = """
+from graspxl_jax.experiment.config import Group, Line, ObjectSet, Row, Table, Training
+
+BOX = ObjectSet("box", ({box!r},), "one box mesh, one convex piece")
+TINY = Training(
+    "tiny",
+    "test_train_learning:TINY_HAND",
+    BOX,
+    (
+        "total_steps=2048",
+        "curriculum.chunk_steps=1024",
+        "curriculum.fixed_fraction=0.0",
+        "ppo.num_envs=8",
+        "ppo.batch_size=8",
+        "ppo.num_minibatches=2",
+        "ppo.unroll_length=4",
+        "ppo.num_updates_per_batch=1",
+        "network.policy_hidden_layer_sizes=(16,)",
+        "network.value_hidden_layer_sizes=(16,)",
+        "env.grasp_steps=4",
+        "env.hold_steps=2",
+    ),
+    "tiny",
+)
+SHORT = ("grasp_steps=4", "hold_steps=2", "lift_steps=2")
+ROWS = [
+    Row("tiny-all", BOX, 2, dict(success=50.0), "paper: none, a test", "a test",
+        training=TINY, eval_overrides=SHORT),
+    Row("tiny-direction", BOX, 2, None, "not in paper", "a test", training=TINY,
+        given=("heading",), friction_spread=0.3, eval_overrides=SHORT),
+]
+TABLES = [Table("tiny", "Tiny", (Group("box"),),
+                (Line("all", ("tiny-all",)), Line("direction", ("tiny-direction",))))]
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("train")
+def test_tiny_experiment_end_to_end(tmp_path):
+    import trimesh
+
+    box = tmp_path / "box.obj"
+    trimesh.creation.box(extents=(0.05, 0.06, 0.09)).export(box)
+    configs = tmp_path / "configs"
+    configs.mkdir()
+    (configs / "tiny.py").write_text(textwrap.dedent(TINY_CONFIG.format(box=str(box))))
+    root = tmp_path / "xp"
+    common = ["--configs", str(configs), "--root", str(root), "--no-progress"]
+    common += ["--object-cache", str(tmp_path / "cache")]
+    assert main(["tiny-all", *common]) == 0
+    run = root / "runs" / "tiny"
+    status = run_status(run)
+    assert status == dict(steps_done=2048, total_steps=2048, checkpoints=2, complete=True)
+    a = json.loads((root / "results" / "tiny-all.json").read_text())
+    assert a["experiment"] == "tiny-all" and a["paper"] == dict(success=50.0)
+    assert a["row"]["training"]["name"] == "tiny" and a["row"]["given"] == list(COMPONENTS)
+    assert a["policy"]["kind"] == "run" and a["policy"]["steps_done"] == 2048
+    assert len(a["policy"]["train_sessions"]) == 1
+    assert a["policy"]["train_sessions"][0]["device"]["platform"] == "cpu"
+    assert a["protocol"]["hand"] == "tiny" and a["episode_steps"] == 8
+    assert a["overall"]["n"] == 2 and list(a["objects"]) == [str(box)]
+    assert a["protocol"]["friction"] is None and a["device"]["platform"] == "cpu"
+
+    # A row sharing the run: no training again; heading only, random friction.
+    assert main(["tiny-direction", *common]) == 0
+    b = json.loads((root / "results" / "tiny-direction.json").read_text())
+    assert len(b["policy"]["train_sessions"]) == 1  # the same single session
+    assert b["protocol"]["given"] == ["heading"]
+    assert 2.7 <= b["protocol"]["friction"][str(box)] <= 3.3
+    for ta, tb in zip(a["objectives"], b["objectives"], strict=True):
+        assert tb["heading"] == pytest.approx(ta["heading"], abs=1e-6)  # same sampled headings
+    text = render(load_catalogue(configs), root / "results")
+    assert "| all | paper | 50.0 |" in text and "`tiny-all` |" in text
+    assert "| ours | not run" not in text

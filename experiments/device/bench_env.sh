@@ -27,7 +27,7 @@ env_run shadow-8192 --hand shadow --objects 16 --batch 8192
 env_run shadow-4096 --hand shadow --objects 16 --batch 4096
 env_run shadow-1024 --hand shadow --objects 16 --batch 1024
 env_run mano-8192-k1 --hand mano --objects 1 --batch 8192
-gen_run mano-8192 --hand mano --batch 8192 --pieces 8 --repeats 2
+gen_run mano-8192 --hand mano --batch 8192 --pieces 8 --repeats 1
 gen_run mano-16384 --hand mano --batch 16384 --pieces 8 --repeats 1
 gen_run shadow-8192 --hand shadow --batch 8192 --pieces 8 --repeats 1
 wait

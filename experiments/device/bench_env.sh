@@ -3,7 +3,8 @@
 # compiles in its own process, side by side, and times while holding one lock, so the timings
 # never overlap. One JSON line per env run in $OUT/bench_env.jsonl, one JSON object per
 # generator run in $OUT/bench_generate.jsonl; stderr tails in $OUT/bench.log.
-# Usage (device): [LIMIT=seconds] experiments/device/bench_env.sh
+# Usage (device): [LIMIT=seconds] [QUICK=1] experiments/device/bench_env.sh
+# QUICK=1: only the issues' figures (mano 1024/4096/8192, shadow 4096/8192, mano generator 8192).
 source experiments/device/env.sh || exit 1
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several processes share the card
 LIMIT=${LIMIT:-560}
@@ -25,11 +26,13 @@ env_run mano-4096 --hand mano --objects 16 --batch 4096
 env_run mano-1024 --hand mano --objects 16 --batch 1024
 env_run shadow-8192 --hand shadow --objects 16 --batch 8192
 env_run shadow-4096 --hand shadow --objects 16 --batch 4096
-env_run shadow-1024 --hand shadow --objects 16 --batch 1024
-env_run mano-8192-k1 --hand mano --objects 1 --batch 8192
 gen_run mano-8192 --hand mano --batch 8192 --pieces 8 --repeats 1
-gen_run mano-16384 --hand mano --batch 16384 --pieces 8 --repeats 1
-gen_run shadow-8192 --hand shadow --batch 8192 --pieces 8 --repeats 1
+if [ -z "$QUICK" ]; then
+  env_run shadow-1024 --hand shadow --objects 16 --batch 1024
+  env_run mano-8192-k1 --hand mano --objects 1 --batch 8192
+  gen_run mano-16384 --hand mano --batch 16384 --pieces 8 --repeats 1
+  gen_run shadow-8192 --hand shadow --batch 8192 --pieces 8 --repeats 1
+fi
 wait
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader >> "$OUT/bench.log"
 for f in /tmp/bench.*.err; do echo "== $f"; tail -4 "$f"; done >> "$OUT/bench.log"

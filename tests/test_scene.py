@@ -26,6 +26,7 @@ from graspxl_jax.scene.build import (
     HAND_BIT,
     OBJECT_BIT,
     TABLE_BIT,
+    SceneConfig,
     build_scene,
 )
 
@@ -271,6 +272,24 @@ def test_contacts_only_where_they_can_happen(scene):
 def test_object_that_does_not_fit_raises(scene, pieces, match):
     with pytest.raises(SceneError, match=match):
         scene.with_object(_asset("too_big", pieces))
+
+
+def test_solver_and_bench_overrides(scene):
+    """`SceneConfig.solver` reaches the model; the benchmarks' KEY=VALUE overrides are typed."""
+    from graspxl_jax.bench.env import scene_config
+    from graspxl_jax.errors import GraspXLError
+
+    cg = build_scene(scene.hand, scene.hand.build(), SceneConfig(n_pieces=2, solver="cg"))
+    assert cg.mj_model.opt.solver == mujoco.mjtSolver.mjSOL_CG
+    assert scene.mj_model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
+    with pytest.raises(SceneError, match="solver"):
+        SceneConfig(solver="pgs")
+    cfg = scene_config(4, ["max_contact_points=32", "cone=elliptic", "impratio=2"])
+    got = (cfg.n_pieces, cfg.max_contact_points, cfg.cone, cfg.impratio)
+    assert got == (4, 32, "elliptic", 2.0)
+    for bad in (["nope=1"], ["max_contact_points"], ["iterations=four"], ["table_half_size=1"]):
+        with pytest.raises(GraspXLError):
+            scene_config(4, bad)
 
 
 def test_bad_assignment_raises(scene, assets16):

@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import fcntl
 import json
 import os
+import sys
 import time
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -18,6 +21,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.errors import GraspXLError
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.scene.build import SceneConfig, build_scene
@@ -80,6 +84,33 @@ def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0)
     return assets
 
 
+def scene_config(n_pieces: int, overrides: Sequence[str] = ()) -> SceneConfig:
+    """A `SceneConfig` with P = ``n_pieces`` and ``KEY=VALUE`` overrides of its scalar fields.
+
+    Values are converted to the type of the field's default (``max_contact_points=32``,
+    ``cone=elliptic``, ``solver=cg``).
+
+    Raises:
+      GraspXLError: an unknown field, a non-scalar one, or a value of the wrong type.
+    """
+    fields = {f.name: f for f in dataclasses.fields(SceneConfig)}
+    values: dict = {"n_pieces": n_pieces}
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        field = fields.get(key)
+        if not sep or field is None:
+            raise GraspXLError(f"--scene {item!r}: expected KEY=VALUE, KEY one of {sorted(fields)}")
+        default = field.default
+        kind = str if default is None else type(default)
+        if kind not in (int, float, str, bool):
+            raise GraspXLError(f"--scene {key}: only scalar fields can be set")
+        try:
+            values[key] = raw.lower() in ("1", "true", "yes") if kind is bool else kind(raw)
+        except ValueError as e:
+            raise GraspXLError(f"--scene {item!r}: not a {kind.__name__}") from e
+    return SceneConfig(**values)
+
+
 def run(
     hand: str,
     n_objects: int,
@@ -89,15 +120,17 @@ def run(
     repeats: int,
     profile: bool = False,
     timing_lock: str | None = None,
+    scene_overrides: Sequence[str] = (),
 ) -> dict:
     """Build, compile and time ``steps`` control steps of a ``batch``-world env.
 
     ``timing_lock``: a file path; the timed part holds an exclusive lock on it, so several
     benchmark processes can compile side by side on one machine and still time one at a time.
+    ``scene_overrides``: ``KEY=VALUE`` fields of the `SceneConfig` (see `scene_config`).
     """
     t0 = time.perf_counter()
     info = hand_spec(hand)
-    scene = build_scene(info, info.build(), SceneConfig(n_pieces=n_pieces))
+    scene = build_scene(info, info.build(), scene_config(n_pieces, scene_overrides))
     env = make_batched_env(scene, synthetic_assets(n_objects, n_pieces), batch, default_config())
     build_s = time.perf_counter() - t0
 
@@ -145,6 +178,9 @@ def run(
         finite=bool(jnp.isfinite(state.obs).all()),
         unstable_frac=float(state.metrics["unstable"].mean()),
         xla_flags=os.environ.get("XLA_FLAGS", ""),
+        matmul_precision=str(jax.config.jax_default_matmul_precision),
+        scene=list(scene_overrides),
+        nefc=int(state.pipeline_state._impl.efc_J.shape[-2]),
         **breakdown,
     )
 
@@ -221,11 +257,23 @@ def main(argv=None) -> int:
     p.add_argument("--profile", action="store_true", help="also time physics and collision alone")
     p.add_argument("--json", action="store_true")
     p.add_argument(
+        "--scene",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="SceneConfig overrides, e.g. max_contact_points=32 cone=elliptic solver=cg",
+    )
+    p.add_argument(
         "--timing-lock",
         metavar="FILE",
         help="time while holding a lock on FILE (parallel compiles, one timing at a time)",
     )
     args = p.parse_args(argv)
+    try:
+        scene_config(args.pieces, args.scene)
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     for b in args.batch:
         row = run(
             args.hand,
@@ -236,6 +284,7 @@ def main(argv=None) -> int:
             args.repeats,
             args.profile,
             args.timing_lock,
+            args.scene,
         )
         print(json.dumps(row) if args.json else row, flush=True)
     return 0

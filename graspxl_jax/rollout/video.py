@@ -10,7 +10,6 @@ import copy
 import pathlib
 import shutil
 
-import mediapy
 import mujoco
 import numpy as np
 from PIL import Image
@@ -99,6 +98,8 @@ def write_mp4(path: str | pathlib.Path, frames: np.ndarray, fps: float = FPS) ->
             "no ffmpeg for the MP4: install it (apt-get install ffmpeg, or pip install "
             "imageio-ffmpeg)"
         )
+    import mediapy  # imports IPython: only when an MP4 is written
+
     mediapy.set_ffmpeg(exe)
     path = pathlib.Path(path)
     # H.264 wants even sizes.

@@ -43,6 +43,7 @@ OBJECT_BIT = 2
 TABLE_BIT = 4
 
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+_SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG}
 # Unused slot: a small tetrahedron (4 vertices, the least a hull can have).
 _UNUSED_HULL = 0.01 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float64)
 # Placeholder object of a scene built without an asset: a 4 cm cube of 100 g.
@@ -66,7 +67,8 @@ class SceneConfig:
       object_pos: ``(3,)`` initial position of the object frame (qpos0).
       cone: ``"pyramidal"`` or ``"elliptic"`` friction cone.
       impratio: frictional-to-normal impedance ratio.
-      iterations: constraint solver (Newton) iterations.
+      solver: ``"newton"`` or ``"cg"`` (conjugate gradient: no Hessian, no factorization).
+      iterations: constraint solver iterations.
       ls_iterations: line-search iterations.
       max_contact_points: MJX cap on contacts per condim group (most penetrating kept); -1: none.
       max_geom_pairs: MJX cap on geom pairs per collision function (nearest kept); -1: none.
@@ -88,6 +90,7 @@ class SceneConfig:
     object_pos: tuple[float, float, float] = (0.0, 0.0, 0.6)
     cone: str = "pyramidal"
     impratio: float = 1.0
+    solver: str = "newton"
     iterations: int = 4
     ls_iterations: int = 8
     max_contact_points: int = 64
@@ -101,6 +104,8 @@ class SceneConfig:
             raise SceneError("n_pieces must be >= 1 and max_hull_vertices >= 4")
         if self.cone not in _CONES:
             raise SceneError(f"cone must be one of {sorted(_CONES)}, got {self.cone!r}")
+        if self.solver not in _SOLVERS:
+            raise SceneError(f"solver must be one of {sorted(_SOLVERS)}, got {self.solver!r}")
         if self.timestep <= 0:
             raise SceneError(f"timestep must be > 0, got {self.timestep}")
 
@@ -163,7 +168,7 @@ def build_scene(
     opt.impratio = config.impratio
     opt.iterations = config.iterations
     opt.ls_iterations = config.ls_iterations
-    opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    opt.solver = _SOLVERS[config.solver]
     for name, value in (
         ("max_contact_points", config.max_contact_points),
         ("max_geom_pairs", config.max_geom_pairs),

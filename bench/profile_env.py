@@ -1,0 +1,139 @@
+"""Where the env step's GPU time goes: a JAX profiler trace of one timed rollout, summarised.
+
+Builds the `graspxl_jax.bench.env` batch (synthetic K-object assets), compiles a rollout of
+``--steps`` control steps with random actions, traces one more with ``jax.profiler`` (Perfetto
+JSON) and prints the device kernels grouped by name, largest total first, with their share of
+the summed kernel time and their call counts.
+
+    python bench/profile_env.py --hand mano --objects 16 --batch 8192 [--top 40] [--out DIR]
+        [--scene KEY=VALUE ...] [--hlo N]
+
+``--hlo N`` also prints, for the N largest fusion kernels, the fusion's line of the optimized HLO
+(operand and result shapes) and the first lines of the computation it calls, to tell which part
+of the step a kernel belongs to.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import gzip
+import json
+import pathlib
+import re
+import tempfile
+import time
+
+import jax
+
+from graspxl_jax.bench.env import scene_config, synthetic_assets
+from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.hands import hand_spec
+from graspxl_jax.scene.build import build_scene
+
+
+def kernel_table(trace_dir: pathlib.Path) -> tuple[list[tuple[str, float, int]], float]:
+    """``[(name, total_ms, count)]`` of the device events in the trace, and the trace's span.
+
+    Device events are those on a process whose name mentions the GPU (``/device:GPU``); the
+    span is the wall time between the first event's start and the last one's end (ms).
+    """
+    path = next(trace_dir.rglob("*.trace.json.gz"), None) or next(trace_dir.rglob("*.json.gz"))
+    with gzip.open(path) as f:
+        trace = json.load(f)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    device_pids = {
+        e["pid"]
+        for e in events
+        if e.get("ph") == "M"
+        and e.get("name") == "process_name"
+        and "GPU" in str(e.get("args", {}).get("name", ""))
+    }
+    total, count = collections.Counter(), collections.Counter()
+    t_min, t_max = float("inf"), 0.0
+    for e in events:
+        if e.get("ph") != "X" or e.get("pid") not in device_pids:
+            continue
+        dur = float(e.get("dur", 0.0)) / 1e3
+        total[e["name"]] += dur
+        count[e["name"]] += 1
+        t_min = min(t_min, float(e["ts"]) / 1e3)
+        t_max = max(t_max, float(e["ts"]) / 1e3 + dur)
+    rows = [(name, ms, count[name]) for name, ms in total.most_common()]
+    return rows, max(t_max - t_min, 0.0)
+
+
+def fusion_hlo(hlo: str, kernel: str, lines: int = 12) -> str:
+    """The optimized-HLO line defining fusion ``kernel`` and the head of the computation it calls.
+
+    Kernel names in traces write the instruction's ``.N`` suffix as ``_N``
+    (``gemm_fusion_dot_319`` is ``%gemm_fusion_dot.319``); returns ``""`` when not found.
+    """
+    name = re.sub(r"_(\d+)$", r".\1", kernel)
+    m = re.search(rf"^\s*(?:ROOT )?%{re.escape(name)} = .*$", hlo, re.M)
+    if m is None:
+        return ""
+    out = [m.group(0).strip()[:400]]
+    called = re.search(r"calls=%([\w.\-]+)", m.group(0))
+    if called:
+        body = re.search(rf"^%{re.escape(called.group(1))} .*?^}}", hlo, re.M | re.S)
+        if body:
+            out += [ln.strip()[:200] for ln in body.group(0).splitlines()[1 : lines + 1]]
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--hand", default="mano")
+    p.add_argument("--objects", type=int, default=16)
+    p.add_argument("--batch", type=int, default=8192)
+    p.add_argument("--steps", type=int, default=5)
+    p.add_argument("--pieces", type=int, default=8)
+    p.add_argument("--top", type=int, default=40)
+    p.add_argument("--out", help="keep the trace in this directory (default: a temporary one)")
+    p.add_argument("--scene", nargs="+", default=[], metavar="KEY=VALUE")
+    p.add_argument("--hlo", type=int, default=0, metavar="N", help="print N kernels' fused HLO")
+    args = p.parse_args(argv)
+
+    info = hand_spec(args.hand)
+    scene = build_scene(info, info.build(), scene_config(args.pieces, args.scene))
+    assets = synthetic_assets(args.objects, args.pieces)
+    env = make_batched_env(scene, assets, args.batch, default_config())
+
+    @jax.jit
+    def rollout(state, key):
+        def body(s, k):
+            a = jax.random.uniform(k, (args.batch, env.action_size), minval=-1.0, maxval=1.0)
+            return env.step(s, a), None
+
+        return jax.lax.scan(body, state, jax.random.split(key, args.steps))[0]
+
+    state = jax.jit(env.reset)(jax.random.PRNGKey(0))
+    t0 = time.perf_counter()
+    compiled = rollout.lower(state, jax.random.PRNGKey(1)).compile()
+    state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(1)))
+    print(f"compile + first run: {time.perf_counter() - t0:.1f} s", flush=True)
+    out = pathlib.Path(args.out or tempfile.mkdtemp(prefix="profile_env-"))
+    t0 = time.perf_counter()
+    with jax.profiler.trace(str(out), create_perfetto_trace=True):
+        state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(2)))
+    wall = time.perf_counter() - t0
+    rows, span = kernel_table(out)
+    summed = sum(ms for _, ms, _ in rows) or 1.0
+    print(
+        f"{args.hand}, batch {args.batch}, K={args.objects}, {args.steps} control steps: "
+        f"wall {wall * 1e3:.0f} ms (traced), device span {span:.0f} ms, "
+        f"kernels {summed:.0f} ms in {sum(c for *_, c in rows)} launches"
+    )
+    for name, ms, n in rows[: args.top]:
+        print(f"{ms:9.1f} ms {100 * ms / summed:5.1f} % {n:7d}x  {name[:110]}")
+    if args.hlo:
+        hlo = compiled.as_text()
+        fusions = [name for name, *_ in rows if "fusion" in name][: args.hlo]
+        for name in fusions:
+            print(f"\n== {name}\n{fusion_hlo(hlo, name) or '(not found in the optimized HLO)'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

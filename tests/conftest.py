@@ -11,6 +11,7 @@ if _shared.is_dir():
     os.environ.setdefault("MENAGERIE_ROOT", str(_shared))
 
 import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update(
     "jax_compilation_cache_dir",
@@ -20,3 +21,22 @@ jax.config.update(
 )
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+
+
+def pytest_configure(config):
+    """Refuse ``--dist loadgroup`` where it would ignore the ``xdist_group`` marks.
+
+    The groups keep each shared compile (a session fixture) on one worker. pytest 9.2 keeps node
+    ids in ``Node._id`` while pytest-xdist 3.8 tags grouped tests by writing ``Node._nodeid``:
+    the groups are silently dropped and every shared compile runs once per worker.
+    """
+    if config.getoption("dist", "no") != "loadgroup":
+        return
+    import xdist
+
+    xdist_version = tuple(int(v) for v in xdist.__version__.split(".")[:2])
+    if pytest.version_tuple[:2] >= (9, 2) and xdist_version <= (3, 8):
+        raise pytest.UsageError(
+            f"pytest {pytest.__version__} with pytest-xdist {xdist.__version__} ignores "
+            "xdist_group under --dist loadgroup: pip install -e '.[dev]' (pins pytest<9.2)"
+        )

@@ -6,7 +6,7 @@ JSON) and prints the device kernels grouped by name, largest total first, with t
 the summed kernel time and their call counts.
 
     python bench/profile_env.py --hand mano --objects 16 --batch 8192 [--top 40] [--out DIR]
-        [--scene KEY=VALUE ...] [--hlo N]
+        [--scene KEY=VALUE ...] [--hlo N] [--timing-lock FILE]
 
 ``--hlo N`` also prints, for the N largest fusion kernels, the fusion's line of the optimized HLO
 (operand and result shapes) and the first lines of the computation it calls, to tell which part
@@ -26,7 +26,7 @@ import time
 
 import jax
 
-from graspxl_jax.bench.env import scene_config, synthetic_assets
+from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
 from graspxl_jax.env import default_config, make_batched_env
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.scene.build import build_scene
@@ -93,6 +93,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", help="keep the trace in this directory (default: a temporary one)")
     p.add_argument("--scene", nargs="+", default=[], metavar="KEY=VALUE")
     p.add_argument("--hlo", type=int, default=0, metavar="N", help="print N kernels' fused HLO")
+    p.add_argument("--timing-lock", metavar="FILE", help="trace while holding a lock on FILE")
     args = p.parse_args(argv)
 
     info = hand_spec(args.hand)
@@ -114,10 +115,11 @@ def main(argv=None) -> int:
     state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(1)))
     print(f"compile + first run: {time.perf_counter() - t0:.1f} s", flush=True)
     out = pathlib.Path(args.out or tempfile.mkdtemp(prefix="profile_env-"))
-    t0 = time.perf_counter()
-    with jax.profiler.trace(str(out), create_perfetto_trace=True):
-        state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(2)))
-    wall = time.perf_counter() - t0
+    with exclusive(args.timing_lock):
+        t0 = time.perf_counter()
+        with jax.profiler.trace(str(out), create_perfetto_trace=True):
+            state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(2)))
+        wall = time.perf_counter() - t0
     rows, span = kernel_table(out)
     summed = sum(ms for _, ms, _ in rows) or 1.0
     print(

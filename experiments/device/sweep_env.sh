@@ -17,6 +17,7 @@ variant() {  # variant NAME PRECISION [SceneConfig KEY=VALUE ...]
 }
 variant baseline highest
 variant contacts32 highest max_contact_points=32
+variant contacts48 highest max_contact_points=48
 variant elliptic highest cone=elliptic
 variant cg highest solver=cg iterations=8
 variant precision-high high

@@ -12,6 +12,40 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 if os.environ["MUJOCO_GL"] in ("egl", "osmesa"):
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
+
+def _avoid_lapack_pool_deadlock() -> None:
+    """One XLA:CPU intra-op thread where jaxlib's batched LAPACK kernels can deadlock.
+
+    jaxlib 0.10 to 0.11.0 splits a batched LAPACK call (potrf, trsm, ...) of enough work
+    (batch x n^3 / 3 >= 2e5: the mano hand's 57 x 57 mass and Newton matrices from 5 worlds on)
+    into chunks queued on the intra-op thread pool and blocks the calling pool thread until
+    they finish. An MJX step runs two such Cholesky factorizations at once (the implicit
+    integrator's and the constraint solver's), so with a 2-thread pool (2 cores) both threads
+    wait for chunks that nothing runs, and the step hangs forever. With one pool thread the
+    kernels run their batch inline. Needs no action with 3+ cores (a thread stays free) or on
+    later jaxlibs (upstream stopped parallelizing these kernels). Read when JAX's CPU client
+    starts, so it only helps if nothing ran on the CPU before ``import graspxl_jax``; a
+    user-set ``PJRT_NPROC`` / ``NPROC`` wins.
+    """
+    if "PJRT_NPROC" in os.environ or "NPROC" in os.environ:
+        return
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if (cores or 1) > 2:
+        return
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        v = tuple(
+            int("".join(c for c in p if c.isdigit()) or 0) for p in version("jaxlib").split(".")[:3]
+        )
+    except (PackageNotFoundError, ValueError):
+        return
+    if (0, 10, 0) <= v < (0, 11, 1):
+        os.environ["PJRT_NPROC"] = "1"
+
+
+_avoid_lapack_pool_deadlock()
+
 from graspxl_jax.errors import (  # noqa: E402
     CheckpointError,
     GraspXLError,

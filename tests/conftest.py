@@ -13,6 +13,8 @@ if _shared.is_dir():
 import jax  # noqa: E402
 import pytest  # noqa: E402
 
+import graspxl_jax  # noqa: E402,F401  (its CPU-thread default: before any JAX computation)
+
 jax.config.update(
     "jax_compilation_cache_dir",
     os.environ.get(

@@ -21,6 +21,8 @@ variant contacts48 highest max_contact_points=48
 variant elliptic highest cone=elliptic
 variant cg highest solver=cg iterations=8
 variant precision-high high
+variant cg-contacts48 highest solver=cg iterations=8 max_contact_points=48
+variant high-contacts48 high max_contact_points=48
 ( timeout "$LIMIT" python3 bench/profile_env.py --hand "$HAND" --objects 16 --batch 8192 \
     --steps 5 --top 30 --hlo 6 --timing-lock $lock > "$OUT/profile.txt" 2> /tmp/sweep.profile.err ) &
 wait

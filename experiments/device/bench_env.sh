@@ -2,7 +2,7 @@
 # GPU benchmark sweep: every configuration (env throughput and the generator's sequences/s)
 # compiles in its own process, side by side, and times while holding one lock, so the timings
 # never overlap. One JSON line per env run in $OUT/bench_env.jsonl, one JSON object per
-# generator run in $OUT/bench_generate.jsonl; stderr tails in $OUT/bench.log.
+# generator run in $OUT/bench_generate.jsonl; stderr tails in $OUT/bench_env.log.
 # Usage (device): [LIMIT=seconds] [QUICK=1] experiments/device/bench_env.sh
 # QUICK=1: only the issues' figures (mano 1024/4096/8192, shadow 4096/8192, mano generator 8192).
 source experiments/device/env.sh || exit 1
@@ -34,6 +34,6 @@ if [ -z "$QUICK" ]; then
   gen_run shadow-8192 --hand shadow --batch 8192 --pieces 8 --repeats 1
 fi
 wait
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader >> "$OUT/bench.log"
-for f in /tmp/bench.*.err; do echo "== $f"; tail -4 "$f"; done >> "$OUT/bench.log"
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader >> "$OUT/bench_env.log"
+for f in /tmp/bench.*.err; do echo "== $f"; tail -4 "$f"; done >> "$OUT/bench_env.log"
 cat "$OUT/bench_env.jsonl" "$OUT/bench_generate.jsonl"

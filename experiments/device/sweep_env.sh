@@ -26,5 +26,5 @@ variant high-contacts48 high max_contact_points=48
 ( timeout "$LIMIT" python3 bench/profile_env.py --hand "$HAND" --objects 16 --batch 8192 \
     --steps 5 --top 30 --hlo 6 --timing-lock $lock > "$OUT/profile.txt" 2> /tmp/sweep.profile.err ) &
 wait
-for f in /tmp/sweep.*.err; do echo "== $f"; grep -v warp "$f" | tail -3; done > "$OUT/sweep.log"
-cat "$OUT/sweep_env.jsonl" "$OUT/sweep.log"
+for f in /tmp/sweep.*.err; do echo "== $f"; grep -v warp "$f" | tail -3; done > "$OUT/sweep_env.log"
+cat "$OUT/sweep_env.jsonl" "$OUT/sweep_env.log"

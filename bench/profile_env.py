@@ -3,7 +3,7 @@
 Builds the `graspxl_jax.bench.env` batch (synthetic K-object assets), compiles a rollout of
 ``--steps`` control steps with random actions, traces one more with ``jax.profiler`` (Perfetto
 JSON) and prints the device kernels grouped by name, largest total first, with their share of
-the summed kernel time and their call counts.
+the summed kernel time and their call counts (GPU traces; a CPU trace has no device kernels).
 
     python bench/profile_env.py --hand mano --objects 16 --batch 8192 [--top 40] [--out DIR]
         [--scene KEY=VALUE ...] [--hlo N] [--timing-lock FILE]

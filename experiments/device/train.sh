@@ -3,14 +3,16 @@
 # experiments/runs/<hand> or resumes it, all hands side by side on the one card (their compiles
 # overlap), stopping between chunks before MINUTES. Returns $OUT/train.tar (the run directories
 # and their logs, experiments/runs/<hand>/train.log: unpack it over the checkout) and the compile
-# cache as $OUT/jaxcache.tar.NN, 15 MB parts, when it fits in four (carry them back in
-# .jaxcache/ and the next call skips the compile on the same card).
+# cache (training's entries only) as $OUT/jaxcache.tar.NN, 15 MB parts, when it fits in four
+# (carry them back in .jaxcache/ and the next call skips the compile on the same card).
 # Usage (device): experiments/device/train.sh "HAND [HAND...]" MINUTES [train options for new runs]
 source experiments/device/env.sh || exit 1
 hands=$1 minutes=$2; shift 2
-if [ -z "$(ls -A "$JAX_COMPILATION_CACHE_DIR")" ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>&1; then
-  cat .jaxcache/jaxcache.tar.* | tar xf - -C /tmp
+if [ ! -f /tmp/.jaxcache_carried ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>&1; then
+  cat .jaxcache/jaxcache.tar.* | tar xf - -C /tmp && touch /tmp/.jaxcache_carried
+  cat .jaxcache/jaxcache.tar.* | tar tf - | grep -v '/$' > /tmp/jaxcache.carried
 fi
+touch /tmp/train.start
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
 runs=()
 for hand in $hands; do
@@ -25,7 +27,10 @@ for hand in $hands; do
 done
 wait
 tar cf "$OUT/train.tar" "${runs[@]}"
-tar cf - -C /tmp jaxcache | split -b 15000000 -d - /tmp/jaxcache.tar.
+# The cache to carry back: what training compiled (newer than the start) or what was carried in,
+# not the benchmarks' entries of the same call.
+( cd /tmp && { find jaxcache -type f -newer /tmp/train.start; cat /tmp/jaxcache.carried 2>/dev/null; } \
+    | sort -u | tar cf - -T - ) | split -b 15000000 -d - /tmp/jaxcache.tar.
 if [ "$(ls /tmp/jaxcache.tar.* | wc -l)" -le 4 ]; then cp /tmp/jaxcache.tar.* "$OUT/"; fi
 ls -la "$OUT"
 for run in "${runs[@]}"; do echo "== $run"; grep -v "^Failed to import" "$run/train.log" | tail -8; done

@@ -24,7 +24,7 @@ from graspxl_jax.train import (
 )
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import device_put_replicated
-from graspxl_jax.train.config import steps_per_update
+from graspxl_jax.train.config import evaluates, steps_per_update
 from graspxl_jax.train.run import out_of_time
 
 pytestmark = pytest.mark.xdist_group("train")
@@ -181,6 +181,29 @@ def test_params_restore_by_name_and_shape_errors(tmp_path):
         ckpt.load_params(tmp_path / f"{7:012d}", ckpt.params_template(cfg.network, 11, 3))
     with pytest.raises(CheckpointError, match="cannot read"):
         ckpt.load_params(tmp_path / "nothing", template)
+
+
+def test_eval_every_k_chunks_and_at_each_phase_end():
+    cfg = _small(train_config("mano"), total=640, chunk=64)  # 8 fixed + 2 free chunks
+    chunks = plan_chunks(cfg)
+    assert all(evaluates(chunks, c, 1) for c in chunks)
+    assert [c.index for c in chunks if evaluates(chunks, c, 3)] == [2, 5, 7, 8, 9]
+    with pytest.raises(GraspXLError, match="eval_every"):
+        plan_chunks(apply_overrides(cfg, ["curriculum.eval_every=0"]))
+
+
+def test_eval_every_is_not_part_of_a_runs_identity():
+    """A run may be resumed with another eval frequency (it does not change the training)."""
+    from graspxl_jax.train.run import resolve_hand, run_identity
+
+    objects, spec = [("box", box_asset())], resolve_hand("mano")
+    a = run_identity(_small(train_config("mano"), 128, 64), spec, objects)
+    b = run_identity(
+        apply_overrides(_small(train_config("mano"), 128, 64), ["curriculum.eval_every=4"]),
+        spec,
+        objects,
+    )
+    assert a == b and "eval_every" not in a["config"]["curriculum"]
 
 
 def test_resume_refuses_a_mismatched_or_missing_run(tmp_path):

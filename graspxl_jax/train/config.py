@@ -39,6 +39,9 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     cfg.curriculum = config_dict.ConfigDict()
     cfg.curriculum.fixed_fraction = 0.8  # the original: ~20k phase-1 and ~5k phase-2 iterations
     cfg.curriculum.chunk_steps = 20_000_000  # one `ppo.train` call and one checkpoint each
+    # Brax's eval (num_envs worlds x one episode) after every K-th chunk and each phase's last;
+    # other chunks log training losses only. Not part of a run's identity: resume with another.
+    cfg.curriculum.eval_every = 1
 
     p = cfg.ppo = config_dict.ConfigDict()
     p.num_envs = 4096
@@ -172,6 +175,8 @@ def plan_chunks(cfg: config_dict.ConfigDict) -> list[Chunk]:
         )
     if cfg.total_steps <= 0 or cfg.curriculum.chunk_steps <= 0:
         raise GraspXLError("total_steps and curriculum.chunk_steps must be positive")
+    if cfg.curriculum.eval_every < 1:
+        raise GraspXLError(f"curriculum.eval_every must be >= 1, got {cfg.curriculum.eval_every}")
     unit = steps_per_update(cfg)
     chunk = unit * math.ceil(cfg.curriculum.chunk_steps / unit)
     n = math.ceil(cfg.total_steps / chunk)
@@ -182,3 +187,9 @@ def plan_chunks(cfg: config_dict.ConfigDict) -> list[Chunk]:
     return [
         Chunk(i, ph, i * chunk, chunk, i == 0 or phases[i - 1] != ph) for i, ph in enumerate(phases)
     ]
+
+
+def evaluates(chunks: list[Chunk], chunk: Chunk, every: int) -> bool:
+    """Whether ``chunk`` ends with Brax's eval: every ``every``-th chunk and each phase's last."""
+    last_of_phase = chunk.index + 1 == len(chunks) or chunks[chunk.index + 1].phase != chunk.phase
+    return last_of_phase or (chunk.index + 1) % every == 0

@@ -25,7 +25,7 @@ from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
-from graspxl_jax.train.config import Chunk, env_config, plan_chunks, train_config
+from graspxl_jax.train.config import Chunk, env_config, evaluates, plan_chunks, train_config
 from graspxl_jax.train.log import RunLogger
 from graspxl_jax.train.wrappers import episode_length, wrap_for_training
 
@@ -89,15 +89,23 @@ def _diff(a, b, prefix="") -> list[str]:
     return [] if a == b else [f"{prefix[:-1]}: {a!r} (checkpoint) vs {b!r} (now)"]
 
 
+# Config keys that do not change what a run trains (a resumed run may change them).
+_NOT_IDENTITY = (("curriculum", "eval_every"),)
+
+
 def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]) -> dict:
-    """What a checkpoint must match to be resumed: format, hand, objects and config."""
+    """What a checkpoint must match to be resumed: format, hand, objects and config (less
+    `_NOT_IDENTITY`)."""
+    config = _jsonable(cfg.to_dict())
+    for section, key in _NOT_IDENTITY:
+        config.get(section, {}).pop(key, None)
     return _jsonable(
         dict(
             format=ckpt.FORMAT,
             hand=cfg.hand,
             hand_id=hand_id(spec),
             objects=[dict(source=s, id=a.id, name=a.name) for s, a in objects],
-            config=cfg.to_dict(),
+            config=config,
         )
     )
 
@@ -238,6 +246,7 @@ def train(
                 restore_params=params,
                 save_checkpoint_path=str(tmp),
                 progress_fn=lambda step, m, c=chunk, x=context: logger.log(c.start + step, m, **x),
+                run_evals=evaluates(chunks, chunk, cfg.curriculum.eval_every),
                 **_ppo_kwargs(cfg),
             )
             chunk_manifest = dict(

@@ -5,7 +5,9 @@
 # and their logs, experiments/runs/<hand>/train.log: unpack it over the checkout) and the compile
 # cache (training's entries only) as $OUT/jaxcache.tar.NN, 15 MB parts, when it fits in four
 # (carry them back in .jaxcache/ and the next call skips the compile on the same card).
-# Usage (device): experiments/device/train.sh "HAND [HAND...]" MINUTES [train options for new runs]
+# Usage (device): [RESUME_SET="key=value ..."] experiments/device/train.sh "HAND [HAND...]" MINUTES
+#   [train options for new runs]   (RESUME_SET: --set overrides a resumed run accepts, e.g.
+#   curriculum.eval_every=4)
 source experiments/device/env.sh || exit 1
 hands=$1 minutes=$2; shift 2
 if [ ! -f /tmp/.jaxcache_carried ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>&1; then
@@ -19,7 +21,8 @@ for hand in $hands; do
   run=experiments/runs/$hand
   runs+=("$run")
   mkdir -p "$run"
-  if [ -f "$run/manifest.json" ]; then args=(--resume "$run"); else args=(--hand "$hand" --out "$run" "$@"); fi
+  if [ -f "$run/manifest.json" ]; then args=(--resume "$run" ${RESUME_SET:+--set $RESUME_SET})
+  else args=(--hand "$hand" --out "$run" "$@"); fi
   ( echo "== $(date -u +%FT%TZ) $(nvidia-smi --query-gpu=name --format=csv,noheader)"
     timeout $(( ${minutes%.*} * 60 + 30 )) python3 -m graspxl_jax.train "${args[@]}" \
       --max-minutes "$minutes" --no-progress 2>&1

@@ -206,6 +206,27 @@ def test_eval_every_is_not_part_of_a_runs_identity():
     assert a == b and "eval_every" not in a["config"]["curriculum"]
 
 
+def test_runs_made_before_a_config_key_existed_resume():
+    """A stored config that lacks a key (a run from an older version) matches at the default;
+    a stored non-default value or a key this version lacks does not."""
+    import copy
+
+    from graspxl_jax.train.run import resolve_hand, resume_diffs, run_identity
+
+    cfg = _small(train_config("mano"), 128, 64)
+    identity = run_identity(cfg, resolve_hand("mano"), [("box", box_asset())])
+    older = copy.deepcopy(identity)
+    del older["config"]["log_every_steps"]
+    assert resume_diffs(older, identity) == []
+    changed = copy.deepcopy(identity)
+    changed["config"]["log_every_steps"] = 5
+    assert any("log_every_steps" in d for d in resume_diffs(changed, identity))
+    newer = copy.deepcopy(identity)
+    newer["config"]["from_the_future"] = 1
+    with pytest.raises(CheckpointError, match="from_the_future"):
+        resume_diffs(newer, identity)
+
+
 def test_resume_refuses_a_mismatched_or_missing_run(tmp_path):
     cfg = _small(train_config("mano"), total=128, chunk=64)
     objects = [("box", box_asset())]

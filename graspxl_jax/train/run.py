@@ -93,12 +93,17 @@ def _diff(a, b, prefix="") -> list[str]:
 _NOT_IDENTITY = (("curriculum", "eval_every"),)
 
 
-def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]) -> dict:
-    """What a checkpoint must match to be resumed: format, hand, objects and config (less
-    `_NOT_IDENTITY`)."""
+def _identity_config(cfg) -> dict:
     config = _jsonable(cfg.to_dict())
     for section, key in _NOT_IDENTITY:
         config.get(section, {}).pop(key, None)
+    return config
+
+
+def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]) -> dict:
+    """What a checkpoint must match to be resumed: format, hand, objects and config (less
+    `_NOT_IDENTITY`)."""
+    config = _identity_config(cfg)
     return _jsonable(
         dict(
             format=ckpt.FORMAT,
@@ -129,6 +134,22 @@ def _completed(run_dir: pathlib.Path, listed: list[str], chunks: list[Chunk]) ->
     if lost:
         raise CheckpointError(f"run {run_dir}: checkpoints {lost} are listed but missing")
     return done
+
+
+def resume_diffs(stored: dict | None, identity: dict) -> list[str]:
+    """Where a run's stored identity and the current one differ (empty: resumable).
+
+    The stored config is read back through `config_from_dict` first, so a key this version
+    added since the run was made counts at its default instead of as a difference (which is
+    why a new key's default must keep the old behaviour).
+
+    Raises:
+      CheckpointError: the stored config has keys this version does not know.
+    """
+    stored = dict(stored or {})
+    if isinstance(stored.get("config"), dict) and stored["config"].get("hand"):
+        stored["config"] = _identity_config(config_from_dict(stored["config"]))
+    return _diff(stored, identity)
 
 
 def out_of_time(elapsed: float, last_chunk_s: float, max_seconds: float | None) -> bool:
@@ -194,7 +215,7 @@ def train(
     manifest_path = run_dir / ckpt.RUN_MANIFEST
     if resume:
         manifest = ckpt.read_json(manifest_path)
-        diffs = _diff(manifest.get("identity"), identity)
+        diffs = resume_diffs(manifest.get("identity"), identity)
         if diffs:
             raise CheckpointError(f"run {run_dir} does not match: " + "; ".join(diffs[:8]))
         done = _completed(run_dir, manifest.get("checkpoints", []), chunks)

@@ -30,18 +30,20 @@ def _avoid_lapack_pool_deadlock() -> None:
     if "PJRT_NPROC" in os.environ or "NPROC" in os.environ:
         return
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    if (cores or 1) > 2:
-        return
+    if (cores or 1) <= 2 and lapack_pool_can_deadlock():
+        os.environ["PJRT_NPROC"] = "1"
+
+
+def lapack_pool_can_deadlock() -> bool:
+    """Whether the installed jaxlib is one whose batched LAPACK kernels block pool threads."""
     from importlib.metadata import PackageNotFoundError, version
 
     try:
-        v = tuple(
-            int("".join(c for c in p if c.isdigit()) or 0) for p in version("jaxlib").split(".")[:3]
-        )
+        parts = version("jaxlib").split(".")[:3]
+        v = tuple(int("".join(c for c in p if c.isdigit()) or 0) for p in parts)
     except (PackageNotFoundError, ValueError):
-        return
-    if (0, 10, 0) <= v < (0, 11, 1):
-        os.environ["PJRT_NPROC"] = "1"
+        return False
+    return (0, 10, 0) <= v < (0, 11, 1)
 
 
 _avoid_lapack_pool_deadlock()

@@ -3,19 +3,15 @@
 import os
 import subprocess
 import sys
-from importlib.metadata import version
 
 import pytest
+
+from graspxl_jax import lapack_pool_can_deadlock
 
 PROBE = (
     "import os; os.sched_setaffinity(0, {cores}); import graspxl_jax; "
     "print(os.environ.get('PJRT_NPROC'))"
 )
-
-
-def _jaxlib() -> tuple[int, ...]:
-    parts = version("jaxlib").split(".")[:3]
-    return tuple(int("".join(c for c in p if c.isdigit()) or 0) for p in parts)
 
 
 def _probe(cores: set[int], **env) -> str:
@@ -35,8 +31,7 @@ def _probe(cores: set[int], **env) -> str:
 def test_one_cpu_thread_where_lapack_kernels_deadlock():
     """On <= 2 cores with a jaxlib whose batched LAPACK kernels deadlock (docs/training.md),
     the package asks for one XLA:CPU thread; a user's own setting is left alone."""
-    affected = (0, 10, 0) <= _jaxlib() < (0, 11, 1)
-    assert _probe({0}) == ("1" if affected else "None")
+    assert _probe({0}) == ("1" if lapack_pool_can_deadlock() else "None")
     assert _probe({0}, PJRT_NPROC="2") == "2"
     if len(os.sched_getaffinity(0)) >= 3:
         assert _probe({0, 1, 2}) == "None"

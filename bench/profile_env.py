@@ -1,7 +1,7 @@
 """Where the env step's GPU time goes: a JAX profiler trace of one timed rollout, summarised.
 
-Builds the `graspxl_jax.bench.env` batch (synthetic K-object assets), compiles a rollout of
-``--steps`` control steps with random actions, traces one more with ``jax.profiler`` (Perfetto
+Builds `graspxl_jax.bench.env.bench_env` (synthetic K-object assets), compiles its
+`random_rollout` of ``--steps`` control steps, traces one more with ``jax.profiler`` (Perfetto
 JSON) and prints the device kernels grouped by name, largest total first, with their share of
 the summed kernel time and their call counts (GPU traces; a CPU trace has no device kernels).
 
@@ -26,10 +26,7 @@ import time
 
 import jax
 
-from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
-from graspxl_jax.env import default_config, make_batched_env
-from graspxl_jax.hands import hand_spec
-from graspxl_jax.scene.build import build_scene
+from graspxl_jax.bench.env import bench_env, exclusive, random_rollout
 
 
 def kernel_table(trace_dir: pathlib.Path) -> tuple[list[tuple[str, float, int]], float]:
@@ -96,29 +93,18 @@ def main(argv=None) -> int:
     p.add_argument("--timing-lock", metavar="FILE", help="trace while holding a lock on FILE")
     args = p.parse_args(argv)
 
-    info = hand_spec(args.hand)
-    scene = build_scene(info, info.build(), scene_config(args.pieces, args.scene))
-    assets = synthetic_assets(args.objects, args.pieces)
-    env = make_batched_env(scene, assets, args.batch, default_config())
-
-    @jax.jit
-    def rollout(state, key):
-        def body(s, k):
-            a = jax.random.uniform(k, (args.batch, env.action_size), minval=-1.0, maxval=1.0)
-            return env.step(s, a), None
-
-        return jax.lax.scan(body, state, jax.random.split(key, args.steps))[0]
-
+    env = bench_env(args.hand, args.objects, args.batch, args.pieces, args.scene)
+    rollout = jax.jit(random_rollout(env, args.steps))
     state = jax.jit(env.reset)(jax.random.PRNGKey(0))
     t0 = time.perf_counter()
     compiled = rollout.lower(state, jax.random.PRNGKey(1)).compile()
-    state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(1)))
+    state, _ = jax.block_until_ready(compiled(state, jax.random.PRNGKey(1)))
     print(f"compile + first run: {time.perf_counter() - t0:.1f} s", flush=True)
     out = pathlib.Path(args.out or tempfile.mkdtemp(prefix="profile_env-"))
     with exclusive(args.timing_lock):
         t0 = time.perf_counter()
         with jax.profiler.trace(str(out), create_perfetto_trace=True):
-            state = jax.block_until_ready(compiled(state, jax.random.PRNGKey(2)))
+            state, _ = jax.block_until_ready(compiled(state, jax.random.PRNGKey(2)))
         wall = time.perf_counter() - t0
     rows, span = kernel_table(out)
     summed = sum(ms for _, ms, _ in rows) or 1.0

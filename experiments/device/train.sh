@@ -11,8 +11,8 @@
 source experiments/device/env.sh || exit 1
 hands=$1 minutes=$2; shift 2
 if [ ! -f /tmp/.jaxcache_carried ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>&1; then
-  cat .jaxcache/jaxcache.tar.* | tar xf - -C /tmp && touch /tmp/.jaxcache_carried
-  cat .jaxcache/jaxcache.tar.* | tar tf - | grep -v '/$' > /tmp/jaxcache.carried
+  cat .jaxcache/jaxcache.tar.* | tar xvf - -C /tmp | grep -v '/$' > /tmp/jaxcache.carried
+  touch /tmp/.jaxcache_carried
 fi
 touch /tmp/train.start
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card

@@ -111,6 +111,31 @@ def scene_config(n_pieces: int, overrides: Sequence[str] = ()) -> SceneConfig:
     return SceneConfig(**values)
 
 
+def bench_env(
+    hand: str, n_objects: int, batch: int, n_pieces: int, scene_overrides: Sequence[str] = ()
+):
+    """The benchmarks' `WorldBatch`: ``batch`` worlds of ``hand`` over K = ``n_objects``
+    `synthetic_assets` of up to P = ``n_pieces`` pieces, phase `fixed` defaults."""
+    info = hand_spec(hand)
+    scene = build_scene(info, info.build(), scene_config(n_pieces, scene_overrides))
+    return make_batched_env(scene, synthetic_assets(n_objects, n_pieces), batch, default_config())
+
+
+def random_rollout(env, steps: int):
+    """``rollout(state, key) -> (state, (steps,) mean rewards)``: ``steps`` env steps with
+    uniform random actions in [-1, 1], one ``lax.scan`` (jit it)."""
+
+    def rollout(state, key):
+        def body(s, k):
+            a = jax.random.uniform(k, (env.n_worlds, env.action_size), minval=-1.0, maxval=1.0)
+            s = env.step(s, a)
+            return s, s.reward.mean()
+
+        return jax.lax.scan(body, state, jax.random.split(key, steps))
+
+    return rollout
+
+
 def run(
     hand: str,
     n_objects: int,
@@ -129,21 +154,10 @@ def run(
     ``scene_overrides``: ``KEY=VALUE`` fields of the `SceneConfig` (see `scene_config`).
     """
     t0 = time.perf_counter()
-    info = hand_spec(hand)
-    scene = build_scene(info, info.build(), scene_config(n_pieces, scene_overrides))
-    env = make_batched_env(scene, synthetic_assets(n_objects, n_pieces), batch, default_config())
+    env = bench_env(hand, n_objects, batch, n_pieces, scene_overrides)
     build_s = time.perf_counter() - t0
-
-    def rollout(state, key):
-        def body(s, k):
-            a = jax.random.uniform(k, (batch, env.action_size), minval=-1.0, maxval=1.0)
-            s = env.step(s, a)
-            return s, s.reward.mean()
-
-        return jax.lax.scan(body, state, jax.random.split(key, steps))
-
     reset = jax.jit(env.reset)
-    roll = jax.jit(rollout)
+    roll = jax.jit(random_rollout(env, steps))
     t0 = time.perf_counter()
     state = reset(jax.random.PRNGKey(0))
     state, _ = roll(state, jax.random.PRNGKey(1))

@@ -231,20 +231,17 @@ def test_pd_controller_closes_near_the_target_or_late():
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     cfg = default_config("free")
     controller = pd_controller(
-        scene, cfg, PDBaseline(press=0.03, close_distance=0.03, close_latest=0.8)
+        scene, cfg, PDBaseline(press=0.002, close_distance=0.03, close_latest=0.8)
     )
     fingers = list(scene.index.finger_actuator_ids)
     closed = -0.2 + 0.8 * 1.8  # the tiny hand's range is [-0.2, 1.6]
     targets = np.zeros((4, scene.mj_model.nu), np.float32)
     targets[3, fingers] = closed - 0.3 * cfg.action_std_finger  # almost closed
-    residual = np.zeros((4, 6), np.float32)
-    residual[1, 0] = 0.028  # 2 mm short of the 3 cm press along +x
-    heading = np.array([[1, 0, 0], [1, 0, 0], [0, 0, -1], [0, 0, -1]], np.float32)
+    heading = np.array([[1, 0, 0], [0.6, 0.8, 0], [0, 0, -1], [0, 0, -1]], np.float32)
     state = types.SimpleNamespace(
         info={
             "t": np.array([10, 10, 80, 10]),
             "targets": targets,
-            "residual": residual,
             "objective": types.SimpleNamespace(heading=heading),
         },
         metrics={"midpoint_error_cm": np.array([10.0, 2.0, 10.0, 1.0], np.float32)},
@@ -252,7 +249,8 @@ def test_pd_controller_closes_near_the_target_or_late():
     action = np.asarray(controller(state))
     np.testing.assert_allclose(action[:, fingers], [[0, 0], [1, 1], [1, 1], [0.3, 0.3]], atol=1e-4)
     slides = list(scene.index.wrist_actuator_ids[:3])
-    want = [[1, 0, 0], [0.4, 0, 0], [0, 0, -1], [0, 0, -1]]
+    # 2 mm along the heading, as a fraction of the 5 mm a full action offsets the target
+    want = 0.4 * heading
     np.testing.assert_allclose(action[:, slides], want, atol=1e-4)
     hinges = list(scene.index.wrist_actuator_ids[3:])
     assert np.all(action[:, hinges] == 0)

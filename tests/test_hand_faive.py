@@ -11,11 +11,12 @@ from mujoco import mjx
 from graspxl_jax.hands.faive import DIP_COUPLING, FAIVE, FINGERS, build_faive
 from graspxl_jax.hands.mano import HAND_CONAFFINITY, HAND_CONTYPE
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS, mount_on_wrist
+from graspxl_jax.scene.build import SceneConfig
 
 pytestmark = pytest.mark.xdist_group("faive")
 
-TIMESTEP = 0.0025  # s, the scene's physics step
-PD_STEPS = 400  # native steps (1 s)
+TIMESTEP = SceneConfig().timestep  # s, the scene's physics step
+PD_STEPS = round(1.0 / TIMESTEP)  # native steps (1 s)
 PD_TOL = 0.03  # rad
 COUPLING_TOL = 1e-4  # rad, joint equalities after PD_STEPS
 

@@ -22,11 +22,12 @@ from graspxl_jax.hands.mano import (
 )
 from graspxl_jax.hands.mano_pkl import MANO_PARENTS, build_mano_from_pkl
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS, mount_on_wrist
+from graspxl_jax.scene.build import SceneConfig
 
 pytestmark = pytest.mark.xdist_group("mano")
 
-TIMESTEP = 0.0025  # s, the scene's physics step
-PD_STEPS = 400  # native steps (1 s)
+TIMESTEP = SceneConfig().timestep  # s, the scene's physics step
+PD_STEPS = round(1.0 / TIMESTEP)  # native steps (1 s)
 PD_TOL = 0.03  # rad
 N_VERTS = 778
 

@@ -18,6 +18,7 @@ from mujoco import mjx
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands import HAND_PREFIX, WRIST_JOINTS, hand_names, load_hand
 from graspxl_jax.hands.__main__ import describe
+from graspxl_jax.scene.build import SceneConfig
 
 # name: (finger DoF, finger actuators)
 EXPECTED = {
@@ -27,7 +28,8 @@ EXPECTED = {
     "leap": (16, 16),
 }
 FAIVE_ACTUATED = 11
-PD_STEPS = 400  # native steps of 2.5 ms (1 s)
+TIMESTEP = SceneConfig().timestep  # s, the scene's physics step
+PD_STEPS = round(1.0 / TIMESTEP)  # native steps (1 s)
 PD_TOL = 0.03  # rad (or tendon length for Shadow's coupled distal actuators)
 
 
@@ -40,7 +42,7 @@ def per_hand(fn):
 @functools.cache
 def compiled(name: str) -> tuple[mujoco.MjModel, object]:
     hand = load_hand(name)
-    hand.spec.option.timestep = 0.0025
+    hand.spec.option.timestep = TIMESTEP
     return hand.compile(), hand.info
 
 
@@ -118,7 +120,7 @@ def test_canonical_frame(name):
 def test_pd_reaches_random_target(name):
     """With self-collision off (as in the scene), random in-range targets are tracked."""
     hand = load_hand(name)
-    hand.spec.option.timestep = 0.0025
+    hand.spec.option.timestep = TIMESTEP
     for g in hand.spec.geoms:
         if g.contype or g.conaffinity:
             g.contype, g.conaffinity = 2, 1  # the scene's hand bits: hand-hand never collides

@@ -237,7 +237,7 @@ def test_index_resolves_hand_names(scene):
     assert ix.wrist_actuator_ids == tuple(range(6)) and ix.finger_actuator_ids == (6, 7, 8, 9)
     assert m.jnt_type[m.body_jntadr[ix.object_body_id]] == mujoco.mjtJoint.mjJNT_FREE
     assert ix.n_pieces == scene.config.n_pieces == 8
-    assert m.opt.timestep == 0.0025
+    assert m.opt.timestep == scene.config.timestep == 0.005
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     top = m.geom_pos[ix.table_geom_id, 2] + m.geom_size[ix.table_geom_id, 2]
     assert top == pytest.approx(0.5)
@@ -290,6 +290,13 @@ def test_solver_and_bench_overrides(scene):
     for bad in (["nope=1"], ["max_contact_points"], ["iterations=four"], ["table_half_size=1"]):
         with pytest.raises(GraspXLError):
             scene_config(4, bad)
+
+
+def test_generator_bench_refuses_a_bad_scene_override(capsys):
+    from graspxl_jax.generate.bench import main
+
+    assert main(["--scene", "iterations=two", "--batch", "1"]) == 2
+    assert "iterations" in capsys.readouterr().err
 
 
 def test_bad_assignment_raises(scene, assets16):

@@ -127,8 +127,6 @@ class GraspEnv(Env):
         info = dict(
             objective=objective,
             targets=ctrl,
-            residual=jnp.zeros(6),
-            wrist0=wrist,
             t=jnp.zeros((), jnp.int32),
             rng=rng,
         )
@@ -148,8 +146,7 @@ class GraspEnv(Env):
 
         # Lift: the midpoint target rises after grasp + hold (evaluation only).
         t0 = cfg.grasp_steps + cfg.hold_steps
-        lift = cfg.lift_height * jnp.clip((t - t0) / max(cfg.lift_steps, 1), 0.0, 1.0)
-        lift = jnp.where(cfg.lift_steps > 0, lift, 0.0)
+        lift = self._lift(t)
         goal = objective._replace(midpoint=objective.midpoint + jnp.array([0.0, 0.0, 1.0]) * lift)
 
         # Fingers: residual PD targets.
@@ -157,14 +154,15 @@ class GraspEnv(Env):
         lo, hi = self._finger_range[:, 0], self._finger_range[:, 1]
         finger = jnp.clip(info["targets"][self._finger_act] + fa * cfg.action_std_finger, lo, hi)
 
-        # Wrist: accumulated residual + objective-driven guidance.
+        # Wrist: current joints + guidance + this step's residual (not accumulated: a constant
+        # action offsets the settled midpoint by action x std; the original's scheme). Without
+        # guidance (ablation) the lift still raises the target, by its per-step increment.
         wrist_q = data.qpos[np.asarray(idx.wrist_qpos_adr)]
-        cap = cfg.residual_limit if cfg.guidance else 2.0
-        residual = jnp.clip(info["residual"] + a[self._wrist_act] * cfg.action_std_wrist, -cap, cap)
+        wrist = wrist_q + a[self._wrist_act] * cfg.action_std_wrist
         if cfg.guidance:
-            wrist = wrist_q + self._guidance(data, goal) + residual
+            wrist = wrist + self._guidance(data, goal)
         else:
-            wrist = info["wrist0"] + residual + jnp.array([0, 0, 1.0, 0, 0, 0]) * lift
+            wrist = wrist.at[2].add(lift - self._lift(t - 1))
         wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])
         ctrl = data.ctrl.at[self._finger_act].set(finger).at[self._wrist_act].set(wrist)
 
@@ -178,12 +176,20 @@ class GraspEnv(Env):
         obs = jnp.where(unstable, 0.0, self._observe(f, progress))
         reward = jnp.where(unstable, 0.0, reward)
         metrics = self._metrics(f, terms)
-        info = dict(info, targets=ctrl, residual=residual, t=t)
+        info = dict(info, targets=ctrl, t=t)
         return state.replace(
             pipeline_state=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info
         )
 
     # -- pieces ---------------------------------------------------------------------------
+    def _lift(self, t: jax.Array) -> jax.Array:
+        """The midpoint target's rise (m) at step ``t``: 0 until grasp + hold, then linear."""
+        cfg = self._cfg
+        if cfg.lift_steps <= 0:
+            return jnp.zeros(())
+        t0 = cfg.grasp_steps + cfg.hold_steps
+        return cfg.lift_height * jnp.clip((t - t0) / cfg.lift_steps, 0.0, 1.0)
+
     def _physics(self, m: mjx.Model, data: mjx.Data, start: mjx.Data) -> mjx.Data:
         """``n_substeps`` MJX steps; in phase `fixed` the object is held at its start pose."""
         o, v = self._index.object_qpos_adr, self._index.object_dof_adr

@@ -4,9 +4,9 @@ The paper's PD baseline drives the hand's PD controller to a grasp pose found by
 (SynH2R's). Ours is a documented heuristic that needs no optimisation and no training:
 
 - Wrist: the env's objective guidance (toward the target midpoint, heading and roll; during the
-  lift steps the target rises) plus a constant residual of ``press`` metres along the heading,
-  held through the wrist residual actions: the guidance then settles the midpoint that far
-  beyond the target, inside the object, as in a power grasp, with the palm on the surface.
+  lift steps the target rises) plus a constant wrist residual action of ``press`` metres along
+  the heading (at most the env's ``action_std_wrist`` per step): the guidance then settles the
+  midpoint that far beyond the target, inside the object, pressing the palm on the surface.
 - Fingers: the reference is a *closed pose*. Each finger actuator whose control range is
   lopsided (a flexion-like joint) closes to ``closure`` of the way from the range's near end to
   its far end (the end farther from 0); actuators with a range symmetric about 0 (abduction,
@@ -40,14 +40,15 @@ class PDBaseline:
 
     Attributes:
       closure: fraction of the way from a flexion joint's near range end to its far end.
-      press: wrist residual (m) along the heading: the midpoint settles this far past the target.
+      press: wrist residual (m) along the heading: the midpoint settles this far past the target
+        (capped by the env's ``action_std_wrist``, the most one step's action offsets).
       close_distance: midpoint error (m) below which the fingers close.
       close_latest: fraction of the grasp steps from which they close regardless.
       symmetric_tolerance: a range counts as symmetric when ``|lo + hi| <= tol * (hi - lo)``.
     """
 
     closure: float = 0.8
-    press: float = 0.012
+    press: float = 0.005
     close_distance: float = 0.03
     close_latest: float = 0.8
     symmetric_tolerance: float = 0.2
@@ -80,10 +81,9 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
     """The PD baseline as a batched ``controller(state) -> action`` for a `WorldBatch`.
 
     Reads the step count ``info["t"]`` ``(N,)``, the PD targets ``info["targets"]`` ``(N, U)``,
-    the wrist residual ``info["residual"]`` ``(N, 6)``, the heading of ``info["objective"]``
-    and the last step's ``metrics["midpoint_error_cm"]`` ``(N,)``. Wrist slide actions drive
-    the residual to ``press`` along the heading; once closing, every closing finger's target
-    moves toward the closed pose at full action.
+    the heading of ``info["objective"]`` and the last step's ``metrics["midpoint_error_cm"]``
+    ``(N,)``. Wrist slide actions offset the target by ``press`` along the heading; once
+    closing, every closing finger's target moves toward the closed pose at full action.
 
     Args:
       scene: the env's scene (hand actuators and ranges).
@@ -108,7 +108,7 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
         closing = (near | (state.info["t"] >= latest))[:, None]
         target = state.info["targets"][:, fingers]  # (N, A)
         finger = jnp.clip((closed - target) / std, -1.0, 1.0) * moving * closing
-        push = baseline.press * state.info["objective"].heading - state.info["residual"][:, :3]
+        push = baseline.press * state.info["objective"].heading
         wrist = jnp.clip(push / std_wrist, -1.0, 1.0)
         action = jnp.zeros((target.shape[0], nu)).at[:, fingers].set(finger)
         return action.at[:, slides].set(wrist)

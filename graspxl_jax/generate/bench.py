@@ -36,8 +36,11 @@ def rollout_bench(
     steps: tuple[int, int, int],
     seed: int = 0,
     timing_lock: str | None = None,
+    scene_overrides: tuple[str, ...] = (),
 ) -> dict:
     """Time the generator's program on ``batch`` worlds; see the module docstring.
+
+    ``scene_overrides``: ``KEY=VALUE`` `SceneConfig` fields (`graspxl_jax.bench.env.scene_config`).
 
     ``timing_lock``: a file path; the timed runs (not the first, which compiles) hold an
     exclusive lock on it, as `graspxl_jax.bench.env.run` does, so several benchmarks can
@@ -45,20 +48,20 @@ def rollout_bench(
     """
     import numpy as np
 
-    from graspxl_jax.bench.env import exclusive, synthetic_assets
+    from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
     from graspxl_jax.env import default_config, make_batched_env
     from graspxl_jax.evaluate.baseline import pd_controller
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
     from graspxl_jax.generate.program import Program, padded_worlds, world_mesh
-    from graspxl_jax.scene.build import SceneConfig, build_scene
+    from graspxl_jax.scene.build import build_scene
     from graspxl_jax.train.run import resolve_hand
 
     hand = resolve_hand(hand_name)
     cfg = default_config("free")
     cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = steps
     n_steps = sum(steps)
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=pieces))
+    scene = build_scene(hand, hand.build(), scene_config(pieces, scene_overrides))
     mesh = world_mesh()
     n = padded_worlds(batch, mesh.size)
     assets = synthetic_assets(n_objects, pieces)
@@ -82,6 +85,7 @@ def rollout_bench(
         batch=n,
         objects=n_objects,
         pieces=pieces,
+        scene=list(scene_overrides),
         steps=n_steps,
         build_s=round(build_s, 2),
         first_s=round(times[0], 2),
@@ -140,6 +144,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pieces", type=int, default=4, help="piece slots (objects 1..P pieces)")
     p.add_argument("--repeats", type=int, default=2, help="timed runs after the first")
     p.add_argument("--steps", default="100,30,50", help="grasp,hold,lift control steps")
+    p.add_argument(
+        "--scene",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="SceneConfig overrides, e.g. max_contact_points=48 iterations=2",
+    )
     p.add_argument("--no-rollout", action="store_true", help="only the preprocessing part")
     p.add_argument(
         "--prepare",
@@ -170,6 +181,13 @@ def main(argv: list[str] | None = None) -> int:
     if min(args.batch) < 1 or args.objects < 1 or args.pieces < 1 or args.repeats < 1:
         print("error: --batch, --objects, --pieces and --repeats must be >= 1", file=sys.stderr)
         return 2
+    from graspxl_jax.bench.env import scene_config
+
+    try:
+        scene_config(args.pieces, args.scene)
+    except GraspXLError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
         import jax
         import mujoco.mjx  # noqa: F401
@@ -186,6 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         platform=dev[0].platform,
         device_kind=dev[0].device_kind,
         n_devices=len(dev),
+        matmul_precision=str(jax.config.jax_default_matmul_precision),
         rollout=[],
         prepare=None,
     )
@@ -200,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
                     args.repeats,
                     steps,
                     timing_lock=args.timing_lock,
+                    scene_overrides=tuple(args.scene),
                 )
                 report["rollout"].append(r)
                 print(json.dumps(r), file=sys.stderr, flush=True)

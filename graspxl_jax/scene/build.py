@@ -82,7 +82,7 @@ class SceneConfig:
 
     n_pieces: int = 8
     max_hull_vertices: int = 32
-    timestep: float = 0.0025
+    timestep: float = 0.005
     object_friction: float | None = 3.0
     table_friction: float = 1.0
     table_half_size: tuple[float, float, float] = (0.4, 0.4, 0.25)
@@ -93,7 +93,7 @@ class SceneConfig:
     solver: str = "newton"
     iterations: int = 4
     ls_iterations: int = 8
-    max_contact_points: int = 64
+    max_contact_points: int = 48
     max_geom_pairs: int = -1
     frame_offset_pos: float = 1e-5
     frame_offset_rot: float = 1e-4

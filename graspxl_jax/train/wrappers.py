@@ -43,7 +43,7 @@ class AutoResetInfo(Wrapper):
 
     Brax's `AutoResetWrapper` restores ``pipeline_state`` and ``obs`` from the cached first
     state; a GraspXL world also carries its episode in ``info`` (``objective``, ``targets``,
-    ``residual``, ``wrist0``, ``t``, ``rng``), which must restart with it. Every info entry
+    ``t``, ``rng``), which must restart with it. Every info entry
     except those of `EPISODE_KEYS` is cached at reset and restored where ``done``. As in Brax, a
     world restarts from the same first state (same objective) until the next ``reset``.
     """

@@ -183,6 +183,21 @@ def test_params_restore_by_name_and_shape_errors(tmp_path):
         ckpt.load_params(tmp_path / "nothing", template)
 
 
+def test_commit_replaces_a_leftover_chunk_directory(tmp_path):
+    """A kill after the move but before the run manifest's update (or an old run's empty
+    folders) leaves a directory at the target; the retrained chunk replaces it."""
+    run, brax_dir = tmp_path / "run", tmp_path / "run" / "tmp"
+    stale = ckpt.chunk_dir(run, 64)
+    (stale / "d").mkdir(parents=True)
+    (stale / "old.bin").write_bytes(b"x")
+    (brax_dir / "000000000064").mkdir(parents=True)
+    (brax_dir / "000000000064" / "params.bin").write_bytes(b"new")
+    target = ckpt.commit_chunk(run, brax_dir, 64, {"step": 64})
+    assert target == stale
+    assert sorted(p.name for p in target.iterdir()) == [ckpt.CHUNK_MANIFEST, "params.bin"]
+    assert not any(brax_dir.iterdir())
+
+
 def test_eval_every_k_chunks_and_at_each_phase_end():
     cfg = _small(train_config("mano"), total=640, chunk=64)  # 8 fixed + 2 free chunks
     chunks = plan_chunks(cfg)

@@ -139,7 +139,9 @@ def chunk_dir(run_dir: pathlib.Path, step: int) -> pathlib.Path:
 
 def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manifest: dict):
     """Move Brax's one step directory under ``brax_dir`` to ``checkpoints/<step>``, with
-    ``manifest`` written inside first, in one ``os.replace``.
+    ``manifest`` written inside first, in one ``os.replace``. A directory already at the target
+    is a leftover the run manifest does not list (a kill between this move and the manifest's
+    update, or an old run's empty folders): it is replaced.
 
     Returns:
       The committed directory.
@@ -150,6 +152,8 @@ def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manif
     write_json_atomic(found[0] / CHUNK_MANIFEST, manifest)
     target = chunk_dir(run_dir, step)
     target.parent.mkdir(parents=True, exist_ok=True)
+    if target.exists():
+        shutil.rmtree(target)
     os.replace(found[0], target)
     return target
 

@@ -296,7 +296,8 @@ def test_generator_bench_refuses_a_bad_scene_override(capsys):
     from graspxl_jax.generate.bench import main
 
     assert main(["--scene", "iterations=two", "--batch", "1"]) == 2
-    assert "iterations" in capsys.readouterr().err
+    out = capsys.readouterr()
+    assert "iterations" in out.err and not out.out  # stdout stays for the JSON report
 
 
 def test_bad_assignment_raises(scene, assets16):

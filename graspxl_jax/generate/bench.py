@@ -181,16 +181,16 @@ def main(argv: list[str] | None = None) -> int:
     if min(args.batch) < 1 or args.objects < 1 or args.pieces < 1 or args.repeats < 1:
         print("error: --batch, --objects, --pieces and --repeats must be >= 1", file=sys.stderr)
         return 2
-    from graspxl_jax.bench.env import scene_config
+    with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
+        import jax
+        import mujoco.mjx  # noqa: F401
 
+        from graspxl_jax.bench.env import scene_config
     try:
         scene_config(args.pieces, args.scene)
     except GraspXLError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
-        import jax
-        import mujoco.mjx  # noqa: F401
 
     if not jax.config.jax_compilation_cache_dir:
         cache = os.path.join(os.path.expanduser("~"), ".cache", "graspxl_jax", "jax")

@@ -51,7 +51,7 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
         raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
     cfg = config_dict.ConfigDict()
     cfg.phase = phase
-    cfg.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (2.5 ms)
+    cfg.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (5 ms)
     cfg.grasp_steps = 100
     cfg.hold_steps = 30
     cfg.lift_steps = 0  # training: 0; evaluation: 50

@@ -2,7 +2,7 @@
 
 ``reset(rng) -> State`` samples an objective with the paper's heuristics; ``reset_to(rng,
 objective)`` takes a user's. ``step(state, action) -> State`` applies residual PD targets plus
-the objective-driven wrist guidance for one 10 ms control step (4 physics steps of 2.5 ms).
+the objective-driven wrist guidance for one 10 ms control step (2 physics steps of 5 ms).
 The env reads ``self._mjx_model`` and ``self._object`` on every call: `WorldBatch` swaps them
 per world so that different worlds hold different objects.
 """
@@ -137,7 +137,7 @@ class GraspEnv(Env):
         return State(data, obs, jnp.zeros(()), jnp.zeros(()), metrics, info)
 
     def step(self, state: State, action: jax.Array) -> State:
-        """One control step: residual targets + guidance, 4 physics steps, features, reward."""
+        """One control step: residual targets + guidance, the physics substeps, features, reward."""
         cfg, idx, info = self._cfg, self._index, state.info
         m, data = self._mjx_model, state.pipeline_state
         a = jnp.clip(action, -1.0, 1.0)

@@ -45,7 +45,7 @@ successful ones (the paper does not say which it reports). "not run" means that 
 exists yet: no number of ours is written anywhere else. "—" means the paper gives none (or the
 objective component was not given).
 
-What differs from the paper in every experiment: MuJoCo MJX (convex pieces from coacd, 2.5 ms
+What differs from the paper in every experiment: MuJoCo MJX (convex pieces from coacd, 5 ms
 steps) instead of RaiSim on raw meshes; PPO in Brax with thousands of worlds and about half the
 original's control steps (docs/training.md); our MANO is a capsule hand of MANO's topology;
 stand-in object sets (procedural part-labelled objects for PartNet, pybullet's random URDFs for

@@ -50,7 +50,8 @@ coupling and its zero is MANO's flat, splayed thumb).
 Actuation: position actuators with kp 4 / 2.5 / 1.5 N m/rad at levels 1 / 2 / 3 (thumb CMC 5),
 each joint given armature ``kp / OMEGA**2`` and actuator damping ``kv = 2 kp / OMEGA``
 (critically damped, natural frequency ``OMEGA`` = 40 rad/s: settled in ~0.15 s), so
-the PD loop is stable at the scene's 2.5 ms implicitfast step whatever the link inertia.
+the PD loop is stable at the scene's 5 ms implicitfast step whatever the link inertia
+(40 rad/s x 5 ms = 0.2, far inside explicit stiffness's limit of 2).
 Mass: 1100 kg/m^3 phalanges plus a 0.25 kg palm, about 0.4 kg in all.
 """
 

@@ -23,8 +23,8 @@ import mujoco
 import numpy as np
 
 with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
-    from graspxl_jax import rotations as rot
-    from graspxl_jax.env.grasp_env import _open_pose, euler_xyz
+    from graspxl_jax.env.grasp_env import open_pose, wrist_pose
+    from graspxl_jax.env.objectives import Objective
     from graspxl_jax.scene.build import SceneConfig, build_scene
     from graspxl_jax.train.run import resolve_hand
 
@@ -34,14 +34,9 @@ def table_penetration(scene, objective: dict, distance: float) -> tuple[float, f
     with its midpoint ``distance`` back from ``objective["midpoint"]`` along the heading."""
     m = scene.mj_model
     data = mujoco.MjData(m)
-    qpos0, _, mid_local = _open_pose(scene)
-    heading = np.asarray(objective["heading"], np.float64)
-    frame = np.asarray(rot.heading_roll_frame(jnp.asarray(heading), jnp.asarray(objective["roll"])))
-    wrist = np.asarray(objective["midpoint"]) - distance * heading - frame @ mid_local
-    qpos = qpos0.copy()
-    qpos[np.asarray(scene.index.wrist_qpos_adr)] = np.concatenate(
-        [wrist, np.asarray(euler_xyz(jnp.asarray(frame)))]
-    )
+    qpos, _, mid_local = open_pose(scene)
+    goal = Objective(*(jnp.asarray(objective[k]) for k in ("heading", "roll", "midpoint")), None)
+    qpos[np.asarray(scene.index.wrist_qpos_adr)] = np.asarray(wrist_pose(goal, mid_local, distance))
     data.qpos[:] = qpos
     mujoco.mj_forward(m, data)
     table = scene.index.table_geom_id

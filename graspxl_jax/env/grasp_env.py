@@ -33,7 +33,7 @@ def euler_xyz(frame: jax.Array) -> jax.Array:
     return jnp.array([a, b, c])
 
 
-def _open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Open-pose qpos ``(nq,)``, its actuator targets ``(nu,)`` and midpoint in the wrist frame."""
     m = scene.mj_model
     d = mujoco.MjData(m)
@@ -42,6 +42,17 @@ def _open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mujoco.mj_forward(m, d)
     mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
     return d.qpos.copy(), d.actuator_length.copy(), mid  # wrist at the origin, identity
+
+
+def wrist_pose(objective: Objective, mid_local, distance) -> jax.Array:
+    """The wrist joints ``(6,)`` (slides, hinges) that put the hand at the objective's heading
+    and roll with its midpoint ``distance`` back from the target along the heading.
+
+    ``mid_local``: the open pose's midpoint in the wrist frame ``(3,)`` (`open_pose`).
+    """
+    frame = rot.heading_roll_frame(objective.heading, objective.roll)
+    pos = objective.midpoint - distance * objective.heading - frame @ jnp.asarray(mid_local)
+    return jnp.concatenate([pos, euler_xyz(frame)])
 
 
 class GraspEnv(Env):
@@ -62,7 +73,7 @@ class GraspEnv(Env):
         m = scene.mj_model
         self._maps = static_maps(m, self._index)
         self._n_substeps = max(1, round(self._cfg.ctrl_dt / m.opt.timestep))
-        self._qpos0, self._ctrl0, self._mid_local = _open_pose(scene)
+        self._qpos0, self._ctrl0, self._mid_local = open_pose(scene)
         idx = self._index
         self._wrist_act = np.asarray(idx.wrist_actuator_ids)
         self._finger_act = np.asarray(idx.finger_actuator_ids)
@@ -108,13 +119,7 @@ class GraspEnv(Env):
         """Start an episode for a given objective: wrist 30 cm back along the heading, open
         pose, object at rest."""
         m, obj, idx = self._mjx_model, self._object, self._index
-        frame = rot.heading_roll_frame(objective.heading, objective.roll)
-        wrist_pos = (
-            objective.midpoint
-            - self._cfg.start_distance * objective.heading
-            - frame @ jnp.asarray(self._mid_local)
-        )
-        wrist = jnp.concatenate([wrist_pos, euler_xyz(frame)])
+        wrist = wrist_pose(objective, self._mid_local, self._cfg.start_distance)
         qpos = jnp.asarray(self._qpos0).at[np.asarray(idx.wrist_qpos_adr)].set(wrist)
         o = idx.object_qpos_adr
         qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)

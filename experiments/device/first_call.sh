@@ -2,7 +2,7 @@
 # One 10-minute device call: a benchmark script (<= BENCH_LIMIT s), then training chunks of the
 # HANDS side by side in the time left (see train.sh).
 # BENCH=bench_env (default: the env and generator sweep) or BENCH=sweep_env (solver variants
-# and the kernel profile).
+# of the env and the generator; PROFILE=1 adds the kernel profile).
 # Usage (device): [BENCH=...] [BENCH_LIMIT=s] [BUDGET=s] experiments/device/first_call.sh "HANDS" [train options]
 S=$SECONDS
 bench=${BENCH:-bench_env}

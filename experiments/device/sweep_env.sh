@@ -3,8 +3,8 @@
 # K = 16, once per variant below, every variant compiling in its own process side by side and
 # timing alone under one lock (see bench_env.sh), optionally the kernel profile with each
 # top kernel's fused HLO (bench/profile_env.py). One JSON line per variant in $OUT/sweep_env.jsonl
-# (its "scene" and "matmul_precision" fields say which), the generator's sequences/s for the
-# combined variant in $OUT/sweep_generate.jsonl, with PROFILE=1 the profile in $OUT/profile.txt.
+# (its "scene" and "matmul_precision" fields say which), the generator's sequences/s at the
+# defaults and with the combined variant in $OUT/sweep_generate.jsonl, with PROFILE=1 the profile in $OUT/profile.txt.
 # Usage (device): [LIMIT=seconds] [HAND=mano] [PROFILE=1] experiments/device/sweep_env.sh
 source experiments/device/env.sh || exit 1
 export XLA_PYTHON_CLIENT_PREALLOCATE=false

@@ -8,7 +8,7 @@ from helpers import box_asset, object_data
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import default_config, make_objective, sample_objective
-from graspxl_jax.env.objectives import world_points
+from graspxl_jax.env.objectives import HandExtent, table_clearance, world_points
 from graspxl_jax.errors import ObjectiveError
 
 TABLE_TOP = 0.5
@@ -16,6 +16,35 @@ N_KEYS = 256
 # A 20 cm x 6 cm x 4 cm bar resting on the table: many (heading, roll) pairs are too wide.
 BAR = box_asset("bar", (0.10, 0.03, 0.02), n_points=400)
 REST = (0.0, 0.0, TABLE_TOP + 0.02)
+# A stand-in open hand (hand frame: +x the heading), 1 cm spheres: a rigid 6 cm palm 3 cm
+# behind the midpoint, fingers from 3 cm behind to 2 cm ahead of it reaching 12 cm along +z.
+_PALM = np.stack(np.meshgrid([-0.03], [-0.03, 0.03], [-0.03, 0.03]), -1).reshape(-1, 3)
+_FINGERS = np.stack(np.meshgrid([-0.03, 0.02], [-0.03, 0.03], [0.06, 0.12]), -1).reshape(-1, 3)
+_GRID = np.concatenate([_PALM, _FINGERS])
+_RIGID = np.arange(len(_GRID)) < len(_PALM)
+EXTENT = HandExtent(
+    jnp.asarray(_GRID, jnp.float32),
+    jnp.full(len(_GRID), 0.01),
+    jnp.asarray(_RIGID, jnp.float32),
+    jnp.asarray(TABLE_TOP),
+)
+
+
+def _clearance(midpoint, frames, distance, rigid_only=False):
+    """NumPy reference of `table_clearance` for each objective: ``(K,)`` m."""
+    grid = _GRID[_RIGID] if rigid_only else _GRID
+    centre = midpoint - distance * frames[:, :, 0]
+    world = centre[:, None] + np.einsum("kij,pj->kpi", frames, grid)
+    return (world[..., 2] - 0.01).min(1) - TABLE_TOP
+
+
+def _check_clear(o, cfg):
+    """The open hand clears the table at the start, its palm also at the target."""
+    frames = _frames(o.heading, o.roll)
+    start = _clearance(o.midpoint, frames, cfg.start_distance)
+    target = _clearance(o.midpoint, frames, 0.0, rigid_only=True)
+    assert (start > cfg.objective.min_clearance - 1e-6).all(), start.min()
+    assert (target > cfg.objective.min_clearance - 1e-6).all(), target.min()
 
 
 def _widths(points: np.ndarray, frames: np.ndarray) -> np.ndarray:
@@ -30,7 +59,7 @@ def _frames(heading: np.ndarray, roll: np.ndarray) -> np.ndarray:
 
 def _sample(obj, cfg, n=N_KEYS, seed=0):
     keys = jax.random.split(jax.random.PRNGKey(seed), n)
-    fn = jax.jit(jax.vmap(lambda k, o: sample_objective(k, o, cfg, TABLE_TOP), in_axes=(0, None)))
+    fn = jax.jit(jax.vmap(lambda k, o: sample_objective(k, o, cfg, EXTENT), in_axes=(0, None)))
     return jax.tree.map(np.asarray, fn(keys, obj))
 
 
@@ -55,16 +84,15 @@ def bar():
 def test_sampled_objectives_follow_the_heuristics(bar):
     obj, pts, nrm = bar
     cfg = default_config()
-    cfg.objective.candidates = 64  # a valid candidate exists for (practically) every key
+    cfg.objective.candidates = 256  # ~5 % pass both rules: a valid one for (practically) any key
     o = _sample(obj, cfg)
     np.testing.assert_allclose(np.linalg.norm(o.heading, axis=1), 1.0, atol=1e-5)
     assert ((o.roll >= 0) & (o.roll < 2 * np.pi)).all()
-    # 12 cm rule across the hand after the roll, and the start pose clears the table.
+    # 12 cm rule across the hand after the roll, and the table is out of the way.
     frames = _frames(o.heading, o.roll)
     widths = _widths(pts, frames)
     assert (widths < cfg.objective.max_width).all(), widths.max()
-    wrist = o.midpoint - cfg.start_distance * o.heading
-    assert (wrist[:, 2] > TABLE_TOP).all()
+    _check_clear(o, cfg)
     # Target: a surface point facing the hand, moved 1 cm toward the graspable centroid.
     gap, which = _pre_shift(o.midpoint, pts, np.ones(len(pts)), cfg.objective.toward_centroid)
     assert gap.max() < 1e-5
@@ -73,6 +101,37 @@ def test_sampled_objectives_follow_the_heuristics(bar):
     assert dist.max() < 0.015
     # Headings cover the sphere's lower/side part: not all the same.
     assert np.linalg.norm(o.heading.mean(0)) < 0.9
+
+
+def test_table_clearance_matches_numpy():
+    rng = np.random.default_rng(3)
+    h = rng.normal(size=(32, 3))
+    frames = _frames(h / np.linalg.norm(h, axis=1, keepdims=True), rng.uniform(0, 6, 32))
+    mid = rng.uniform(-0.1, 0.1, (32, 3)) + [0, 0, TABLE_TOP]
+    for distance, rigid in ((0.0, True), (0.3, False), (0.1, True)):
+        fn = jax.vmap(lambda m, f, d=distance, r=rigid: table_clearance(EXTENT, m, f, d, r))
+        np.testing.assert_allclose(
+            fn(mid, frames), _clearance(mid, frames, distance, rigid), atol=1e-6
+        )
+
+
+def test_flat_objects_get_objectives_that_keep_the_palm_above_the_table():
+    """A 1 cm plate on the table: the palm fits only from above. Uniform candidates mostly put
+    it into the table; the sampled objectives never do, at the target nor at the start (where
+    the whole hand clears it)."""
+    plate = box_asset("plate", (0.05, 0.02, 0.005), n_points=400)  # fits any roll
+    obj = object_data(plate, (0.0, 0.0, TABLE_TOP + 0.005))
+    cfg = default_config()
+    cfg.objective.candidates = 256  # under 10 % of the sphere fits this palm
+    o = _sample(obj, cfg, n=64)
+    _check_clear(o, cfg)
+    assert (o.heading[:, 2] < -0.5).all()  # from above
+    rng = np.random.default_rng(0)
+    h = rng.normal(size=(512, 3))
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    frames = _frames(h, rng.uniform(0, 6, 512))
+    raw = _clearance(np.tile(REST, (512, 1)), frames, 0.0, rigid_only=True)
+    assert (raw < cfg.objective.min_clearance).mean() > 0.5
 
 
 def test_twelve_cm_rule_is_not_vacuous(bar):

@@ -72,9 +72,9 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.success_midpoint = 0.1  # m
     cfg.objective = config_dict.ConfigDict()
     cfg.objective.max_width = 0.12  # m, graspable width across the hand (12 cm rule)
-    cfg.objective.candidates = 16  # objective samples tried per reset (first valid kept)
+    cfg.objective.candidates = 64  # objective samples tried per reset (first valid kept)
     cfg.objective.toward_centroid = 0.01  # m, midpoint moved toward the graspable centroid
-    cfg.objective.min_clearance = 0.03  # m, start pose above the table top
+    cfg.objective.min_clearance = 0.005  # m, open hand above the table at start and target
     cfg.reward = config_dict.ConfigDict()
     cfg.reward.scales = config_dict.ConfigDict(REWARD_SCALES[phase])
     cfg.lock()

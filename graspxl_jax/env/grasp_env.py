@@ -19,7 +19,7 @@ from mujoco import mjx
 from graspxl_jax import rotations as rot
 from graspxl_jax.env.config import default_config
 from graspxl_jax.env.features import Features, compute_features, static_maps
-from graspxl_jax.env.objectives import ObjectData, Objective, sample_objective
+from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
 from graspxl_jax.env.rewards import anatomy_cost, reward_terms
 from graspxl_jax.hands.spec import HAND_PREFIX
 from graspxl_jax.scene.build import Scene
@@ -42,6 +42,44 @@ def open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mujoco.mj_forward(m, d)
     mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
     return d.qpos.copy(), d.actuator_length.copy(), mid  # wrist at the origin, identity
+
+
+def hand_extent(scene: Scene) -> HandExtent:
+    """The open hand's colliding geoms as spheres relative to its midpoint (wrist frame =
+    hand frame at the open pose), for `objectives.table_clearance`.
+
+    Capsules give their two end spheres, spheres themselves, every other geom (box, mesh,
+    cylinder, ellipsoid) the 8 corners of its bounding box with radius 0. Rigid: geoms of the
+    palm (``hand.links[0]``) and of the bodies above it.
+    """
+    m = scene.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = open_pose(scene)[0]
+    mujoco.mj_forward(m, d)
+    mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
+    corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    carriers, b = set(), scene.index.link_body_ids[0]
+    while b > 0:
+        carriers.add(b)
+        b = int(m.body_parentid[b])
+    points, radii, rigid = [], [], []
+    for g in scene.index.hand_geom_ids:
+        size, rot_g = m.geom_size[g], d.geom_xmat[g].reshape(3, 3)
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            local, r = np.array([[0, 0, -size[1]], [0, 0, size[1]]]), [size[0]] * 2
+        elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+            local, r = np.zeros((1, 3)), [size[0]]
+        else:
+            local, r = m.geom_aabb[g, :3] + corners * m.geom_aabb[g, 3:], [0.0] * 8
+        points.append(d.geom_xpos[g] + local @ rot_g.T - mid)
+        radii += r
+        rigid += [float(m.geom_bodyid[g] in carriers)] * len(r)
+    return HandExtent(
+        jnp.asarray(np.concatenate(points), jnp.float32),
+        jnp.asarray(radii, jnp.float32),
+        jnp.asarray(rigid, jnp.float32),
+        jnp.asarray(scene.config.table_top, jnp.float32),
+    )
 
 
 def wrist_pose(objective: Objective, mid_local, distance) -> jax.Array:
@@ -85,7 +123,7 @@ class GraspEnv(Env):
         self._twist = np.array([n.endswith("twist") for n in names], np.float32)
         self._abduction = np.array([n.endswith("abd") for n in names], np.float32)
         self._anatomy = scene.hand.anatomy
-        self._table_top = scene.config.table_top
+        self._extent = hand_extent(scene)
         self._obs_size = int(self._observe(self._dummy_features(), jnp.zeros(())).shape[0])
 
     # -- contract -------------------------------------------------------------------------
@@ -109,10 +147,15 @@ class GraspEnv(Env):
     def scene(self) -> Scene:
         return self._scene
 
+    @property
+    def hand_extent(self) -> HandExtent:
+        """The open hand's geometry and the table height, for `sample_objective`."""
+        return self._extent
+
     def reset(self, rng: jax.Array) -> State:
         """Sample an objective with the paper's heuristics and start the episode."""
         rng, key = jax.random.split(rng)
-        objective = sample_objective(key, self._object, self._cfg, self._table_top)
+        objective = sample_objective(key, self._object, self._cfg, self._extent)
         return self.reset_to(rng, objective)
 
     def reset_to(self, rng: jax.Array, objective: Objective) -> State:

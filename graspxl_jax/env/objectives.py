@@ -66,30 +66,57 @@ def grasp_width(points: jax.Array, mask: jax.Array, frame: jax.Array) -> jax.Arr
     return jnp.max(jnp.where(mask > 0, proj, -big)) - jnp.min(jnp.where(mask > 0, proj, big))
 
 
-def start_clearance(midpoint: jax.Array, frame: jax.Array, start_distance: float) -> jax.Array:
-    """Lowest height of the start pose's wrist and rough fingertip reach: ``()`` m.
+class HandExtent(NamedTuple):
+    """The open hand's collision geometry as spheres, for the table check of objectives.
 
-    The wrist starts at ``midpoint - start_distance * heading``; fingers reach about 0.2 m along
-    the hand's +z, the forearm side about 0.1 m along -z.
+    Attributes:
+      points: ``(K, 3)`` sphere centres in the hand frame (`rotations.heading_roll_frame`),
+        relative to the open pose's midpoint (capsule ends, sphere centres, box corners).
+      radii: ``(K,)`` sphere radii (0 for box and mesh corners).
+      rigid: ``(K,)`` 1 for the palm and the bodies that carry it (forearm), 0 for fingers.
+      table_top: ``()`` table height (m).
     """
-    wrist = midpoint - start_distance * frame[:, 0]
-    z_axis_up = frame[2, 2]
-    return jnp.minimum(wrist[2], wrist[2] + jnp.minimum(0.2 * z_axis_up, -0.1 * z_axis_up))
+
+    points: jax.Array
+    radii: jax.Array
+    rigid: jax.Array
+    table_top: jax.Array
 
 
-def sample_objective(rng: jax.Array, obj: ObjectData, cfg, table_top: float) -> Objective:
+def table_clearance(
+    extent: HandExtent, midpoint: jax.Array, frame: jax.Array, distance, rigid_only=False
+) -> jax.Array:
+    """Height of the open hand's lowest point above the table: ``()`` m (< 0: in the table).
+
+    The hand's midpoint sits ``distance`` back from ``midpoint`` along the heading
+    (``frame[:, 0]``). Heights are linear in ``distance``, so along the straight approach the
+    lowest clearance is at one of its two ends. ``rigid_only``: the palm and forearm alone.
+    """
+    centre = midpoint - distance * frame[:, 0]
+    z = centre[2] + extent.points @ frame[2] - extent.radii
+    if rigid_only:
+        z = jnp.where(extent.rigid > 0, z, jnp.inf)
+    return jnp.min(z) - extent.table_top
+
+
+def sample_objective(rng: jax.Array, obj: ObjectData, cfg, extent: HandExtent) -> Objective:
     """The paper's objective heuristics, vectorised over ``cfg.objective.candidates`` tries.
 
     Heading uniform on the sphere, roll uniform in [0, 2 pi), target midpoint at a graspable
     point facing the hand (moved ``toward_centroid`` toward the graspable centroid). A try is
-    valid when the graspable width across the hand is below ``max_width`` and the start pose
-    clears the table; the first valid try is kept, else the narrowest one.
+    valid when the graspable width across the hand is below ``max_width`` and the open hand
+    stays ``min_clearance`` above the table at the start pose, its palm (and forearm) also at
+    the target pose, so along the straight approach between them. Open fingers may reach into
+    the table at the target: they close or bend away on contact, a palm cannot (flat objects,
+    a knife on the table, have no try whose open fingers clear it). The first valid try is
+    kept; with none, the width-valid try that keeps the hand highest; with no width-valid
+    try, the narrowest.
 
     Args:
       rng: PRNG key.
       obj: the world's object.
       cfg: env config (`default_config`).
-      table_top: table height (m).
+      extent: the hand's open-pose geometry and the table height (`GraspEnv.hand_extent`).
     """
     oc = cfg.objective
     m = oc.candidates
@@ -108,12 +135,18 @@ def sample_objective(rng: jax.Array, obj: ObjectData, cfg, table_top: float) -> 
         p = pts[jax.random.categorical(key, logits)]
         target = p + oc.toward_centroid * rot.normalize(centroid - p)
         width = grasp_width(pts, mask, frame)
-        clear = start_clearance(target, frame, cfg.start_distance) - table_top
-        valid = (width < oc.max_width) & (clear > oc.min_clearance)
-        return target, width, valid
+        clear = jnp.minimum(
+            table_clearance(extent, target, frame, cfg.start_distance),
+            table_clearance(extent, target, frame, 0.0, rigid_only=True),
+        )
+        return target, width, clear
 
-    targets, widths, valid = jax.vmap(one)(headings, rolls, jax.random.split(k_point, m))
-    best = jnp.where(valid.any(), jnp.argmax(valid), jnp.argmin(widths))
+    targets, widths, clear = jax.vmap(one)(headings, rolls, jax.random.split(k_point, m))
+    narrow = widths < oc.max_width
+    valid = narrow & (clear > oc.min_clearance)
+    highest = jnp.argmax(jnp.where(narrow, clear, -jnp.inf))
+    fallback = jnp.where(narrow.any(), highest, jnp.argmin(widths))
+    best = jnp.where(valid.any(), jnp.argmax(valid), fallback)
     return Objective(headings[best], rolls[best], targets[best], mask)
 
 

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import jax
 import numpy as np
 
-from graspxl_jax.env.objectives import ObjectData, Objective, sample_objective
+from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
 from graspxl_jax.errors import ObjectiveError
 
 _KEYS = {"object", "heading", "roll", "midpoint", "graspable"}
@@ -159,15 +159,15 @@ def trial_keys(seed: int, asset_ids: Sequence[str], trial: Sequence[int]) -> jax
     return jax.numpy.stack(keys)
 
 
-def sample_objectives(keys: jax.Array, objects: ObjectData, cfg, table_top: float) -> Objective:
+def sample_objectives(keys: jax.Array, objects: ObjectData, cfg, extent: HandExtent) -> Objective:
     """The env's objective heuristics (`sample_objective`) for each world: leaves ``(N, ...)``.
 
     Args:
       keys: ``(N, 2)`` PRNG keys (`trial_keys`).
       objects: per-world `ObjectData`, leading axis N.
-      cfg: env config; table_top: table height (m).
+      cfg: env config; extent: the env's `GraspEnv.hand_extent`.
     """
-    fn = jax.vmap(lambda k, o: sample_objective(k, o, cfg, table_top))
+    fn = jax.vmap(lambda k, o: sample_objective(k, o, cfg, extent))
     return jax.jit(fn)(keys, objects)
 
 

@@ -114,10 +114,10 @@ def build_objectives(
     Raises:
       ObjectiveError: a file objective that does not fit its object (e.g. a far midpoint).
     """
-    cfg, table_top = env.unwrapped.config, env.unwrapped.scene.config.table_top
+    cfg, extent = env.unwrapped.config, env.unwrapped.hand_extent
     ids = [objects[t.object][1].id for t in trials]
     keys = trial_keys(seed, ids, [t.index for t in trials])
-    out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, table_top))
+    out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, extent))
     for w, trial in enumerate(trials):
         spec, (source, asset) = trial.spec, objects[trial.object]
         if spec is None:

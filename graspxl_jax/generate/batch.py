@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from graspxl_jax.env import WorldBatch, make_batched_env
-from graspxl_jax.env.objectives import ObjectData, Objective, sample_objective
+from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
 from graspxl_jax.errors import SceneError
 from graspxl_jax.evaluate.objectives import object_seed
 from graspxl_jax.generate.plan import Plan
@@ -35,12 +35,12 @@ def sequence_keys(seed: int, asset_ids, trials) -> jax.Array:
     return fold(objects, trials)
 
 
-def make_sampler(cfg, table_top: float):
+def make_sampler(cfg, extent: HandExtent):
     """A jitted ``(keys (N, 2), objects) -> Objective`` of the env's objective heuristics (the
     same as `graspxl_jax.evaluate.objectives.sample_objectives`, compiled once per run)."""
 
     def sample(keys: jax.Array, objects: ObjectData) -> Objective:
-        return jax.vmap(lambda k, o: sample_objective(k, o, cfg, table_top))(keys, objects)
+        return jax.vmap(lambda k, o: sample_objective(k, o, cfg, extent))(keys, objects)
 
     return jax.jit(sample)
 

@@ -70,7 +70,7 @@ def rollout_bench(
     build_s = time.perf_counter() - t0
     ids = [assets[i % n_objects].id for i in range(n)]
     keys = sequence_keys(seed, ids, [i // n_objects for i in range(n)])
-    objective = make_sampler(cfg, scene.config.table_top)(keys, env.objects)
+    objective = make_sampler(cfg, env.unwrapped.hand_extent)(keys, env.objects)
     program = Program(env, pd_controller(scene, cfg), n_steps, mesh)
     times, success = [], None
     for i in range(repeats + 1):

@@ -26,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from graspxl_jax.env.grasp_env import hand_extent
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.generate import shards
@@ -225,7 +226,7 @@ def generate(
     if mine:
         scene = build_scene(job.hand, job.hand.build(), SceneConfig(n_pieces=job.pieces))
         n_worlds = padded_worlds(plan.batch_size, mesh.size)
-        sampler = make_sampler(job.cfg, scene.config.table_top)
+        sampler = make_sampler(job.cfg, hand_extent(scene))
         programs = Programs(job.controller.make, job.n_steps, mesh)
         object_config = object_config or ObjectConfig()
 

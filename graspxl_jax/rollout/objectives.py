@@ -100,10 +100,10 @@ def rollout_objectives(
     Raises:
       ObjectiveError: a midpoint far from the object, an empty graspable area, ...
     """
-    cfg, table_top = env.unwrapped.config, env.unwrapped.scene.config.table_top
+    cfg, extent = env.unwrapped.config, env.unwrapped.hand_extent
     n = env.n_worlds
     keys = trial_keys(seed, [asset_id] * n, list(range(n)))
-    out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, table_top))
+    out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, extent))
     if user.heading is None and user.roll is None and user.midpoint is None:
         return jax.tree.map(jnp.asarray, out)
     for w in range(n):

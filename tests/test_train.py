@@ -273,7 +273,10 @@ def test_resume_refuses_a_mismatched_or_missing_run(tmp_path):
 
 
 def test_time_budget_stops_between_chunks():
-    assert not out_of_time(500.0, 0.0, 60.0)  # the first chunk always runs
-    assert not out_of_time(100.0, 50.0, 160.0)  # 150 s <= 160 s: one more
-    assert out_of_time(100.0, 70.0, 160.0)  # 170 s > 160 s: stop
-    assert not out_of_time(1e6, 1e6, None)  # no budget
+    assert not out_of_time(500.0, [], 60.0)  # the first chunk always runs
+    assert not out_of_time(100.0, [50.0], 160.0)  # 150 s <= 160 s: one more
+    assert out_of_time(100.0, [70.0], 160.0)  # 170 s > 160 s: stop
+    # After the first (compiling) chunk, the slowest of the later ones sets the pace.
+    assert not out_of_time(100.0, [90.0, 20.0, 30.0], 140.0)
+    assert out_of_time(100.0, [10.0, 50.0, 30.0], 140.0)
+    assert not out_of_time(1e6, [1e6], None)  # no budget

@@ -152,15 +152,22 @@ def resume_diffs(stored: dict | None, identity: dict) -> list[str]:
     return _diff(stored, identity)
 
 
-def out_of_time(elapsed: float, last_chunk_s: float, max_seconds: float | None) -> bool:
-    """Whether the next chunk would end past the budget at the pace of the last one.
+def out_of_time(elapsed: float, chunk_s: Sequence[float], max_seconds: float | None) -> bool:
+    """Whether the next chunk could end past the budget.
+
+    The next chunk is taken to last as long as the slowest chunk after this process's first
+    (which also compiled; chunks with an eval take longer than those without), or as the
+    first while it is the only one.
 
     Args:
-      elapsed: seconds since the process started training; last_chunk_s: the last chunk's
-        duration (0 before the first chunk, which therefore always runs); max_seconds: the
-        budget, or None for none.
+      elapsed: seconds since the process started training; chunk_s: the durations of the
+        chunks this process trained (none before the first, which therefore always runs);
+        max_seconds: the budget, or None for none.
     """
-    return max_seconds is not None and last_chunk_s > 0 and elapsed + last_chunk_s > max_seconds
+    if max_seconds is None or not chunk_s:
+        return False
+    pace = max(chunk_s[1:]) if len(chunk_s) > 1 else chunk_s[0]
+    return elapsed + pace > max_seconds
 
 
 def _ppo_kwargs(cfg) -> dict:
@@ -242,11 +249,11 @@ def train(
     scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
-    start, last_chunk_s = time.monotonic(), 0.0
+    start, chunk_s = time.monotonic(), []
     try:
         for chunk in chunks[done:]:
             elapsed = time.monotonic() - start
-            if out_of_time(elapsed, last_chunk_s, max_seconds):
+            if out_of_time(elapsed, chunk_s, max_seconds):
                 logger.note(f"time budget: stop after {elapsed:.0f} s, before chunk {chunk.index}")
                 break
             chunk_start = time.monotonic()
@@ -290,7 +297,7 @@ def train(
             manifest["checkpoints"].append(path.name)
             manifest["steps_done"] = chunk.end
             ckpt.write_json_atomic(manifest_path, manifest)
-            last_chunk_s = time.monotonic() - chunk_start
+            chunk_s.append(time.monotonic() - chunk_start)
     finally:
         logger.close()
     return manifest

@@ -59,8 +59,8 @@ def capsule_asset(
     n_points: int = 200,
     seed: int = 0,
 ) -> ObjectAsset:
-    """A capsule along z (cylinder part ``height``), hull with few vertices."""
-    mesh = trimesh.creation.capsule(height=height, radius=radius, count=[6, 6])
+    """A capsule along z (cylinder part ``height``), hull of 26 vertices."""
+    mesh = trimesh.creation.capsule(height=height, radius=radius, count=[6, 4])
     return _asset_from_mesh(name, mesh, density, n_points, seed)
 
 

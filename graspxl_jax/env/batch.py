@@ -25,7 +25,9 @@ from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.scene.batch import ObjectBatch, build_object_batch
 from graspxl_jax.scene.build import Scene
 
-SETTLE_SECONDS = 1.5
+SETTLE_SECONDS = (1.0, 8.0)  # the drop settles at least / at most this long (s)
+SETTLE_SPEED = (1e-3, 1e-2)  # at rest: object speed below (m/s, rad/s)
+SETTLE_NUDGE = 0.05  # rad/s about x and y at the drop: an object balanced on an edge falls
 _rest_cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
 
 
@@ -34,7 +36,12 @@ def settle_rest_pose(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Drop the object onto the table (hand parked above) and return its rest pose.
 
-    Native MuJoCo, once per asset and hand (cached in memory by asset id).
+    The object settles until it is at rest (`SETTLE_SPEED`, between the `SETTLE_SECONDS`
+    bounds): a fixed 1.5 s left the hammers still toppling off their heads, and they then fell
+    over in the episode before the hand arrived. The drop starts with a slight spin
+    (`SETTLE_NUDGE`) so that an object balanced in an unstable equilibrium falls here too;
+    stable poses (a bottle standing) keep. Native MuJoCo, once per asset and hand (cached in
+    memory by asset id).
 
     Returns:
       ``(3,)`` position and ``(4,)`` w,x,y,z orientation of the object frame at rest.
@@ -50,8 +57,15 @@ def settle_rest_pose(
     o = idx.object_qpos_adr
     d.qpos[o : o + 3] = [0.0, 0.0, scene.config.table_top - lowest + 0.005]
     d.qpos[o + 3 : o + 7] = [1.0, 0.0, 0.0, 0.0]
-    for _ in range(int(SETTLE_SECONDS / mj_model.opt.timestep)):
-        mujoco.mj_step(mj_model, d)
+    v = idx.object_dof_adr
+    d.qvel[v + 3 : v + 5] = SETTLE_NUDGE
+    block = max(1, round(0.1 / mj_model.opt.timestep))
+    while d.time < SETTLE_SECONDS[1]:
+        for _ in range(block):
+            mujoco.mj_step(mj_model, d)
+        lin, ang = np.linalg.norm(d.qvel[v : v + 3]), np.linalg.norm(d.qvel[v + 3 : v + 6])
+        if d.time >= SETTLE_SECONDS[0] and lin < SETTLE_SPEED[0] and ang < SETTLE_SPEED[1]:
+            break
     pose = d.qpos[o : o + 3].copy(), d.qpos[o + 3 : o + 7].copy()
     _rest_cache[key] = pose
     return pose

@@ -197,7 +197,8 @@ def compute_features(
         to_graspable=to_g,
         to_non_graspable=to_n,
         heading_error=heading - objective.heading,
-        heading_angle=jnp.arccos(cos),
+        # atan2, not arccos(cos): near 0 a float32 rounding of cos alone is ~3e-4 rad.
+        heading_angle=jnp.arctan2(jnp.linalg.norm(jnp.cross(heading, objective.heading)), cos),
         roll_error=rot.wrap_angle(roll - target_roll),
         midpoint_error=objective.midpoint - mid,
         lift=obj_pos[2] - obj.rest_pos[2],

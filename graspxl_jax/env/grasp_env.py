@@ -54,9 +54,8 @@ def hand_extent(scene: Scene) -> HandExtent:
     """
     m = scene.mj_model
     d = mujoco.MjData(m)
-    d.qpos[:] = open_pose(scene)[0]
+    d.qpos[:], _, mid = open_pose(scene)
     mujoco.mj_forward(m, d)
-    mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
     corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     carriers, b = set(), scene.index.link_body_ids[0]
     while b > 0:

@@ -19,36 +19,13 @@ import json
 import sys
 
 import jax.numpy as jnp
-import mujoco
 import numpy as np
 
 with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
-    from graspxl_jax.env.grasp_env import open_pose, wrist_pose
+    from graspxl_jax.bench.clearance import table_penetration
     from graspxl_jax.env.objectives import Objective
     from graspxl_jax.scene.build import SceneConfig, build_scene
     from graspxl_jax.train.run import resolve_hand
-
-
-def table_penetration(scene, objective: dict, distance: float) -> tuple[float, float]:
-    """Deepest hand-table penetration (m, <= 0) of the open hand, any part and the palm alone,
-    with its midpoint ``distance`` back from ``objective["midpoint"]`` along the heading."""
-    m = scene.mj_model
-    data = mujoco.MjData(m)
-    qpos, _, mid_local = open_pose(scene)
-    goal = Objective(*(jnp.asarray(objective[k]) for k in ("heading", "roll", "midpoint")), None)
-    qpos[np.asarray(scene.index.wrist_qpos_adr)] = np.asarray(wrist_pose(goal, mid_local, distance))
-    data.qpos[:] = qpos
-    mujoco.mj_forward(m, data)
-    table = scene.index.table_geom_id
-    any_part, palm = 0.0, 0.0
-    for c in data.contact[: data.ncon]:
-        if table not in (c.geom1, c.geom2):
-            continue
-        other = c.geom1 if c.geom2 == table else c.geom2
-        any_part = min(any_part, c.dist)
-        if m.body(m.geom_bodyid[other]).name.endswith("palm"):
-            palm = min(palm, c.dist)
-    return any_part, palm
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,9 +37,13 @@ def main(argv: list[str] | None = None) -> int:
     objectives = json.load(open(args.eval_json))["objectives"]
     hand = resolve_hand(args.hand)
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    goals = [
+        Objective(*(jnp.asarray(o[k]) for k in ("heading", "roll", "midpoint")), None)
+        for o in objectives
+    ]
     report: dict = {"objectives": len(objectives), "hand": args.hand}
     for pose, distance in (("target", 0.0), ("start", args.start_distance)):
-        depth = np.array([table_penetration(scene, o, distance) for o in objectives])
+        depth = np.array([table_penetration(scene, g, distance) for g in goals])
         per_object = collections.Counter(
             o["object"] for o, d in zip(objectives, depth[:, 0], strict=True) if d < 0
         )

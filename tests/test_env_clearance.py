@@ -2,12 +2,12 @@
 above the table, `table_clearance` is the depth of the hand's deepest table contact."""
 
 import jax.numpy as jnp
-import mujoco
 import numpy as np
 import pytest
 
 from graspxl_jax import rotations as rot
-from graspxl_jax.env.grasp_env import hand_extent, open_pose, wrist_pose
+from graspxl_jax.bench.clearance import table_penetration
+from graspxl_jax.env.grasp_env import hand_extent
 from graspxl_jax.env.objectives import Objective, table_clearance
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train.run import resolve_hand
@@ -17,25 +17,6 @@ from graspxl_jax.train.run import resolve_hand
 def mano_scene():
     hand = resolve_hand("mano")
     return build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-
-
-def _mujoco_depth(scene, goal: Objective, rigid_only: bool) -> float:
-    """Deepest hand-table penetration (m, <= 0; 0: no contact) of the open hand at ``goal``."""
-    m, ix = scene.mj_model, scene.index
-    qpos, _, mid_local = open_pose(scene)
-    qpos[np.asarray(ix.wrist_qpos_adr)] = np.asarray(wrist_pose(goal, mid_local, 0.0))
-    d = mujoco.MjData(m)
-    d.qpos[:] = qpos
-    mujoco.mj_forward(m, d)
-    palm = ix.link_body_ids[0]
-    depth = 0.0
-    for c in d.contact[: d.ncon]:
-        if ix.table_geom_id not in (c.geom1, c.geom2):
-            continue
-        other = c.geom1 if c.geom2 == ix.table_geom_id else c.geom2
-        if not rigid_only or m.geom_bodyid[other] == palm:
-            depth = min(depth, c.dist)
-    return depth
 
 
 def test_table_clearance_is_the_open_hands_table_penetration(mano_scene):
@@ -57,7 +38,7 @@ def test_table_clearance_is_the_open_hands_table_penetration(mano_scene):
         frame = rot.heading_roll_frame(goal.heading, goal.roll)
         for rigid in (False, True):
             clear = float(table_clearance(extent, goal.midpoint, frame, 0.0, rigid))
-            depth = _mujoco_depth(scene, goal, rigid)
+            depth = table_penetration(scene, goal, 0.0)[int(rigid)]
             if clear < -2e-3:
                 np.testing.assert_allclose(depth, clear, atol=1e-3)
                 checked[rigid] += 1

@@ -41,3 +41,39 @@ def test_a_constant_wrist_action_offsets_where_the_midpoint_settles():
     assert err[-1, 0] < 0.3
     assert abs(err[-1, 1] - 100 * cfg.action_std_wrist) < 0.15, err[-5:]
     assert np.ptp(err[-20:], axis=0).max() < 0.05  # settled, not drifting
+
+
+def test_the_lift_raises_the_target_in_phase_free_only():
+    """Phase `free` with a lift: after grasp + hold the midpoint target rises by
+    ``lift_height`` and the hand follows it (in free air); an object left at rest then costs
+    its velocity relative to the rising target. Phase `fixed` has no lift."""
+    hand = resolve_hand("test_train_learning:TINY_HAND")
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    cfg = default_config("free")
+    with cfg.unlocked():
+        cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = 40, 0, 20
+    env = make_batched_env(scene, [box_asset()], 1, cfg)
+    keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
+    objective = jax.jit(env.reset)(keys).info["objective"]
+    free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
+    state = jax.jit(env.reset_to)(keys, free_air)
+    zeros = jnp.zeros((1, env.action_size))
+
+    def body(s, _):
+        s = env.step(s, zeros)
+        return s, (s.metrics["midpoint_error_cm"], s.metrics["reward/object_velocity"], s.obs)
+
+    last, (err, obj_vel, obs) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=70))(state)
+    err, obj_vel = np.asarray(err)[:, 0], np.asarray(obj_vel)[:, 0]
+    rate = cfg.lift_height / cfg.lift_steps / cfg.ctrl_dt  # m/s
+    scale = cfg.reward.scales.object_velocity
+    np.testing.assert_allclose(obj_vel[45:60], scale * rate**2, rtol=1e-3)  # box at rest
+    assert abs(obj_vel[-1]) < 1e-6  # the target stopped at 20 cm up
+    assert err[35:].max() < 6.0 and err[-1] < 0.5, err  # the hand follows the target up
+    np.testing.assert_allclose(np.asarray(obs)[[39, 49, 59, 69], 0, -1], [0, 0.5, 1, 1], atol=1e-6)
+    mid = lambda s: s.pipeline_state.site_xpos[0, np.asarray(scene.index.midpoint_site_ids)]  # noqa: E731
+    rise = float(mid(last).mean(0)[2] - (free_air.midpoint[0, 2]))
+    assert abs(rise - cfg.lift_height) < 0.02
+
+    fixed = make_batched_env(scene, [box_asset()], 1, default_config("fixed"))
+    assert float(fixed.env._lift(jnp.int32(1000))) == 0.0

@@ -42,7 +42,7 @@ def _features(rng: np.random.Generator, contacts: bool = True) -> Features:
     )
 
 
-def _reference(f: Features, mass: float, tips: np.ndarray, cfg, anatomy: float) -> dict:
+def _reference(f: Features, mass: float, tips: np.ndarray, cfg, anatomy: float, goal_vel) -> dict:
     """The reward terms written out with loops over links (float64)."""
     f = Features(*[np.asarray(x, np.float64) for x in f])
     cap = cfg.force_cap * mass * 9.81
@@ -76,7 +76,8 @@ def _reference(f: Features, mass: float, tips: np.ndarray, cfg, anatomy: float) 
         rotation=float(f.roll_error) ** 2,
         midpoint=sum(c * c for c in f.midpoint_error),
         hand_velocity=sum(c * c for c in f.wrist_vel),
-        object_velocity=sum(c * c for c in f.object_vel),
+        object_velocity=sum((f.object_vel[i] - goal_vel[i]) ** 2 for i in range(3)),
+        object_spin=sum(c * c for c in f.object_vel[3:]),
         anatomy=anatomy,
         displacement=1.0 if f.displacement > cfg.displacement_limit else 0.0,
     )
@@ -93,8 +94,11 @@ def test_reward_terms_match_numpy_reference(seed, phase):
     tips = rng.uniform(size=L) < 0.5
     tips[0] = True
     anatomy = float(rng.uniform(0, 2))
-    got = reward_terms(f, jnp.float32(mass), jnp.asarray(tips), cfg, jnp.float32(anatomy))
-    want = _reference(f, mass, tips, cfg, anatomy)
+    goal_vel = np.array([0, 0, rng.uniform(0, 0.5)], np.float32)
+    got = reward_terms(
+        f, jnp.float32(mass), jnp.asarray(tips), cfg, jnp.float32(anatomy), jnp.asarray(goal_vel)
+    )
+    want = _reference(f, mass, tips, cfg, anatomy, goal_vel)
     assert set(got) == set(want) == set(cfg.reward.scales)
     for k, v in want.items():
         np.testing.assert_allclose(float(got[k]), v, rtol=1e-5, atol=1e-6, err_msg=k)
@@ -110,7 +114,7 @@ def test_force_terms_saturate_at_the_cap():
         contact_non_graspable=np.zeros(L, np.float32),
         to_graspable=np.full((L, 3), 10.0, np.float32),
     )
-    got = reward_terms(f, jnp.float32(0.2), jnp.zeros(L, bool), cfg, jnp.float32(0))
+    got = reward_terms(f, jnp.float32(0.2), jnp.zeros(L, bool), cfg, jnp.float32(0), jnp.zeros(3))
     assert float(got["force_graspable"]) == pytest.approx(1.0)
     assert float(got["force_non_graspable"]) == 0.0
     assert float(got["contact_graspable"]) == pytest.approx(1.0)

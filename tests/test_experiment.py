@@ -256,6 +256,7 @@ TINY = Training(
         "network.value_hidden_layer_sizes=(16,)",
         "env.grasp_steps=4",
         "env.hold_steps=2",
+        "env.lift_steps=2",
     ),
     "tiny",
 )

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from brax.envs.base import Env, State
+from brax.training.acme import running_statistics
 from helpers import box_asset
 
 from graspxl_jax.env import REWARD_SCALES
@@ -26,6 +27,7 @@ from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import device_put_replicated
 from graspxl_jax.train.config import evaluates, steps_per_update
 from graspxl_jax.train.run import out_of_time
+from graspxl_jax.train.wrappers import episode_length
 
 pytestmark = pytest.mark.xdist_group("train")
 
@@ -62,11 +64,34 @@ def test_curriculum_switches_phase_and_weights():
     assert abs(free.reward.scales.heading) < abs(fixed.reward.scales.heading)
     assert free.reward.scales.force_graspable > fixed.reward.scales.force_graspable
     assert free.reward.scales.object_velocity < fixed.reward.scales.object_velocity == 0
+    assert free.reward.scales.object_spin < fixed.reward.scales.object_spin == 0
+    # Phase `free` trains with the lift it is evaluated on; phase `fixed` has none.
+    assert episode_length(fixed) == fixed.grasp_steps + fixed.hold_steps
+    assert episode_length(free) == free.grasp_steps + free.hold_steps + 50 == 180
     # Env overrides reach both phases; reward overrides only their phase.
     apply_overrides(cfg, ["env.grasp_steps=7", "reward.free.midpoint=-3"])
     assert env_config(cfg, "fixed").grasp_steps == env_config(cfg, "free").grasp_steps == 7
     assert env_config(cfg, "free").reward.scales.midpoint == -3
     assert env_config(cfg, "fixed").reward.scales.midpoint == REWARD_SCALES["fixed"]["midpoint"]
+
+
+def test_networks_clip_normalised_observations():
+    """With ``obs_clip`` the policy sees normalised observations clipped to +-clip: beyond it
+    an input changes nothing (a feature that was constant so far has a std of 1e-6)."""
+    net_cfg = train_config("mano").network
+    out = {}
+    for clip in (10.0, 0.0):
+        with net_cfg.unlocked():
+            net_cfg.obs_clip = clip
+        normalizer, policy, _ = ckpt.params_template(net_cfg, 3, 2)
+        net = ckpt.network_factory(net_cfg)(
+            3, 2, preprocess_observations_fn=running_statistics.normalize
+        )
+        obs = jnp.array([[0.5, v, -1.0] for v in (10.0, 50.0, -50.0)])
+        out[clip] = net.policy_network.apply(normalizer, policy, obs)
+    np.testing.assert_array_equal(out[10.0][0], out[10.0][1])
+    assert not np.allclose(out[10.0][0], out[10.0][2])
+    assert not np.allclose(out[0.0][0], out[0.0][1])
 
 
 def test_plan_rounds_up_and_keeps_both_phases():
@@ -226,7 +251,7 @@ def test_runs_made_before_a_config_key_existed_resume():
     a stored non-default value or a key this version lacks does not."""
     import copy
 
-    from graspxl_jax.train.run import resolve_hand, resume_diffs, run_identity
+    from graspxl_jax.train.run import config_from_dict, resolve_hand, resume_diffs, run_identity
 
     cfg = _small(train_config("mano"), 128, 64)
     identity = run_identity(cfg, resolve_hand("mano"), [("box", box_asset())])
@@ -236,6 +261,15 @@ def test_runs_made_before_a_config_key_existed_resume():
     changed = copy.deepcopy(identity)
     changed["config"]["log_every_steps"] = 5
     assert any("log_every_steps" in d for d in resume_diffs(changed, identity))
+    # Keys whose default changed behaviour read back at the old behaviour's value.
+    legacy = copy.deepcopy(older)
+    del legacy["config"]["network"]["obs_clip"]
+    for scales in legacy["config"]["reward"].values():
+        del scales["object_spin"]
+    back = config_from_dict(legacy["config"])
+    assert back.network.obs_clip == 0.0
+    assert back.reward.free.object_spin == back.reward.free.object_velocity == -1.5
+    assert any("obs_clip" in d for d in resume_diffs(legacy, identity))
     newer = copy.deepcopy(identity)
     newer["config"]["from_the_future"] = 1
     with pytest.raises(CheckpointError, match="from_the_future"):

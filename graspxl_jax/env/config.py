@@ -7,6 +7,8 @@ from ml_collections import config_dict
 PHASES = ("fixed", "free")
 
 # Reward weights, phase `fixed` -> phase `free` (the original's curriculum; see docs/design.md).
+# Object velocity and spin: the original code's split (linear 1.5, angular 0.01), not the paper's
+# 0.1 on both, which made spin the largest penalty of phase `free` (docs/training.md).
 REWARD_SCALES = {
     "fixed": dict(
         contact_graspable=1.0,
@@ -20,6 +22,7 @@ REWARD_SCALES = {
         midpoint=-10.0,
         hand_velocity=-0.001,
         object_velocity=0.0,
+        object_spin=0.0,
         anatomy=-0.2,
         displacement=-10.0,
     ),
@@ -34,7 +37,8 @@ REWARD_SCALES = {
         rotation=-0.01,
         midpoint=-10.0,
         hand_velocity=-0.001,
-        object_velocity=-0.1,
+        object_velocity=-1.5,
+        object_spin=-0.01,
         anatomy=-0.1,
         displacement=-10.0,
     ),
@@ -54,8 +58,8 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (5 ms)
     cfg.grasp_steps = 100
     cfg.hold_steps = 30
-    cfg.lift_steps = 0  # training: 0; evaluation: 50
-    cfg.lift_height = 0.2  # m, wrist/midpoint target rise over the lift steps
+    cfg.lift_steps = 0  # after hold, the target rises (phase `free` only; evaluation: 50)
+    cfg.lift_height = 0.2  # m, midpoint target rise over the lift steps
     cfg.action_std_wrist = 0.005  # wrist PD-target offset per unit action, this step only (m, rad)
     cfg.action_std_finger = 0.015  # rad, finger PD-target change per unit action (accumulates)
     cfg.guidance = True  # objective-driven wrist guidance (ablation: False)

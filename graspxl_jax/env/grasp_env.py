@@ -179,7 +179,7 @@ class GraspEnv(Env):
         )
         f = self._features(data, objective)
         obs = self._observe(f, jnp.zeros(()))
-        reward, terms = self._reward(f)
+        reward, terms = self._reward(f, jnp.zeros(3))
         metrics = self._metrics(f, terms)
         return State(data, obs, jnp.zeros(()), jnp.zeros(()), metrics, info)
 
@@ -191,10 +191,10 @@ class GraspEnv(Env):
         objective = info["objective"]
         t = info["t"] + 1
 
-        # Lift: the midpoint target rises after grasp + hold (evaluation only).
-        t0 = cfg.grasp_steps + cfg.hold_steps
-        lift = self._lift(t)
-        goal = objective._replace(midpoint=objective.midpoint + jnp.array([0.0, 0.0, 1.0]) * lift)
+        # Lift: the midpoint target rises after grasp + hold (phase `free`).
+        lift, lift_step = self._lift(t), self._lift(t) - self._lift(t - 1)
+        up = jnp.array([0.0, 0.0, 1.0])
+        goal = objective._replace(midpoint=objective.midpoint + up * lift)
 
         # Fingers: residual PD targets.
         fa = a[self._finger_act]
@@ -209,17 +209,17 @@ class GraspEnv(Env):
         if cfg.guidance:
             wrist = wrist + self._guidance(data, goal)
         else:
-            wrist = wrist.at[2].add(lift - self._lift(t - 1))
+            wrist = wrist.at[2].add(lift_step)
         wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])
         ctrl = data.ctrl.at[self._finger_act].set(finger).at[self._wrist_act].set(wrist)
 
         data = self._physics(m, data.replace(ctrl=ctrl), state.pipeline_state)
         f = self._features(data, goal)
-        reward, terms = self._reward(f)
+        reward, terms = self._reward(f, up * lift_step / cfg.ctrl_dt)
         unstable = f.unstable > 0
         displaced = (cfg.phase == "free") & (f.displacement > cfg.displacement_limit)
         done = (unstable | displaced).astype(jnp.float32)
-        progress = jnp.clip((t - t0) / max(cfg.lift_steps, 1), 0.0, 1.0)
+        progress = lift / cfg.lift_height if cfg.lift_height > 0 else jnp.zeros(())
         obs = jnp.where(unstable, 0.0, self._observe(f, progress))
         reward = jnp.where(unstable, 0.0, reward)
         metrics = self._metrics(f, terms)
@@ -230,9 +230,10 @@ class GraspEnv(Env):
 
     # -- pieces ---------------------------------------------------------------------------
     def _lift(self, t: jax.Array) -> jax.Array:
-        """The midpoint target's rise (m) at step ``t``: 0 until grasp + hold, then linear."""
+        """The midpoint target's rise (m) at step ``t``: 0 until grasp + hold, then linear.
+        None in phase `fixed` (the object cannot rise)."""
         cfg = self._cfg
-        if cfg.lift_steps <= 0:
+        if cfg.lift_steps <= 0 or cfg.phase == "fixed":
             return jnp.zeros(())
         t0 = cfg.grasp_steps + cfg.hold_steps
         return cfg.lift_height * jnp.clip((t - t0) / cfg.lift_steps, 0.0, 1.0)
@@ -284,7 +285,7 @@ class GraspEnv(Env):
             self._cfg.max_velocity,
         )
 
-    def _reward(self, f: Features) -> tuple[jax.Array, dict[str, jax.Array]]:
+    def _reward(self, f: Features, goal_vel: jax.Array) -> tuple[jax.Array, dict[str, jax.Array]]:
         anatomy = anatomy_cost(f.finger_q, self._twist, self._abduction) if self._anatomy else 0.0
         terms = reward_terms(
             f,
@@ -292,6 +293,7 @@ class GraspEnv(Env):
             jnp.asarray(self._maps.fingertip_link),
             self._cfg,
             jnp.asarray(anatomy),
+            goal_vel,
         )
         scales = self._cfg.reward.scales
         scaled = {k: v * scales[k] for k, v in terms.items()}

@@ -30,6 +30,7 @@ def reward_terms(
     fingertip_link: jax.Array,
     cfg,
     anatomy: jax.Array,
+    goal_vel: jax.Array,
 ) -> dict[str, jax.Array]:
     """Unscaled reward terms for one step.
 
@@ -40,6 +41,9 @@ def reward_terms(
         distance terms.
       cfg: env config.
       anatomy: ``()`` anatomy cost (0 for robot hands).
+      goal_vel: ``(3,)`` the midpoint target's velocity (m/s): zero, or upward in the lift.
+        ``object_velocity`` is the object's linear velocity relative to it, so that an
+        object carried up with the target costs nothing; ``object_spin`` its angular velocity.
     """
     cap = cfg.force_cap * mass * GRAVITY
     w = jnp.where(fingertip_link, cfg.fingertip_weight, 1.0)
@@ -63,7 +67,8 @@ def reward_terms(
         rotation=f.roll_error**2,
         midpoint=(f.midpoint_error**2).sum(),
         hand_velocity=(f.wrist_vel**2).sum(),
-        object_velocity=(f.object_vel**2).sum(),
+        object_velocity=((f.object_vel[:3] - goal_vel) ** 2).sum(),
+        object_spin=(f.object_vel[3:] ** 2).sum(),
         anatomy=anatomy,
         displacement=(f.displacement > cfg.displacement_limit).astype(jnp.float32),
     )

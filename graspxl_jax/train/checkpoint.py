@@ -25,10 +25,12 @@ from typing import Any
 
 import flax.serialization
 import jax
+import jax.numpy as jnp
 import numpy as np
 from brax.training import networks as brax_networks
 from brax.training.acme import running_statistics, specs
 from brax.training.agents.ppo import networks as ppo_networks
+from brax.training.types import identity_observation_preprocessor as no_preprocess
 from orbax import checkpoint as ocp
 
 from graspxl_jax.errors import CheckpointError
@@ -75,13 +77,28 @@ def read_json(path: pathlib.Path) -> dict:
 
 
 def network_factory(network_cfg):
-    """Brax's `make_ppo_networks` with our sizes and activation (checkpoint-friendly)."""
-    return functools.partial(
-        ppo_networks.make_ppo_networks,
+    """Brax's `make_ppo_networks` with our sizes and activation (checkpoint-friendly), the
+    normalised observations clipped to ``+-network_cfg.obs_clip`` (none when 0)."""
+    sizes = dict(
         policy_hidden_layer_sizes=tuple(network_cfg.policy_hidden_layer_sizes),
         value_hidden_layer_sizes=tuple(network_cfg.value_hidden_layer_sizes),
         activation=brax_networks.ACTIVATION[network_cfg.activation],
     )
+    clip = float(network_cfg.obs_clip)
+
+    def make(observation_size, action_size, preprocess_observations_fn=no_preprocess, **kw):
+        pre = preprocess_observations_fn
+        if clip > 0:
+            pre = functools.partial(_clipped, pre=preprocess_observations_fn, clip=clip)
+        return ppo_networks.make_ppo_networks(
+            observation_size, action_size, preprocess_observations_fn=pre, **sizes, **kw
+        )
+
+    return make
+
+
+def _clipped(obs, params, *, pre, clip: float):
+    return jnp.clip(pre(obs, params), -clip, clip)
 
 
 def params_template(network_cfg, observation_size: int, action_size: int):

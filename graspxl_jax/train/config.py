@@ -46,8 +46,11 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     p = cfg.ppo = config_dict.ConfigDict()
     p.num_envs = 4096
     p.unroll_length = 32
-    p.batch_size = 512
-    p.num_minibatches = 8
+    # 4096 x 32 steps per update, split into 32 minibatches of 128 x 32 steps, 4 passes: 128
+    # gradient steps per 131k env steps, about the original's ratio (16 per 17.4k) and its
+    # minibatch (~4.4k transitions).
+    p.batch_size = 128
+    p.num_minibatches = 32
     p.num_updates_per_batch = 4
     p.discounting = 0.996
     p.gae_lambda = 0.95
@@ -67,9 +70,14 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     cfg.network.policy_hidden_layer_sizes = (128, 128)
     cfg.network.value_hidden_layer_sizes = (128, 128)
     cfg.network.activation = "tanh"  # a name in brax.training.networks.ACTIVATION
+    # Normalised observations clipped to +-obs_clip (0: off), as the original's normaliser does
+    # (10): features constant in phase `fixed` (object velocity, lift progress) have a tiny
+    # running std, which would blow up their first nonzero values in phase `free`.
+    cfg.network.obs_clip = 10.0
 
     env = default_config("fixed").to_dict()
     del env["phase"], env["reward"]
+    env["lift_steps"] = 50  # phase `free` trains the lift it is evaluated on
     cfg.env = config_dict.ConfigDict(env)
     cfg.reward = config_dict.ConfigDict({ph: dict(REWARD_SCALES[ph]) for ph in PHASES})
 

@@ -318,7 +318,7 @@ def config_from_dict(data: dict):
     if not data.get("hand"):
         raise CheckpointError("the run manifest holds no config")
     cfg = train_config(data["hand"])
-    stored = _tuples(data)
+    stored = _with_legacy_values(_tuples(data))
     unknown = _unknown_keys(stored, cfg.to_dict())
     if unknown:
         raise CheckpointError(f"the run's config has keys this version lacks: {unknown[:5]}")
@@ -328,6 +328,18 @@ def config_from_dict(data: dict):
     except (TypeError, KeyError) as e:
         raise CheckpointError(f"the run's config does not fit this version: {e}") from None
     return cfg
+
+
+def _with_legacy_values(stored: dict) -> dict:
+    """Keys added with a default that changed behaviour, at the value that keeps it for runs
+    made before them: no observation clip, and the spin penalty that ``object_velocity`` then
+    included (their episodes had no lift, so its linear part is unchanged)."""
+    if "network" in stored:
+        stored["network"].setdefault("obs_clip", 0.0)
+    for scales in stored.get("reward", {}).values():
+        if "object_velocity" in scales:
+            scales.setdefault("object_spin", scales["object_velocity"])
+    return stored
 
 
 def _unknown_keys(stored: dict, known: dict, prefix: str = "") -> list[str]:

@@ -94,5 +94,6 @@ def wrap_for_training(
 
 
 def episode_length(env_config) -> int:
-    """Control steps of one episode of an env config: grasp + hold (+ lift)."""
-    return int(env_config.grasp_steps + env_config.hold_steps + env_config.lift_steps)
+    """Control steps of one episode of an env config: grasp + hold (+ lift, phase `free`)."""
+    lift = env_config.lift_steps if env_config.phase == "free" else 0
+    return int(env_config.grasp_steps + env_config.hold_steps + lift)

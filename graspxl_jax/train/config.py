@@ -45,12 +45,13 @@ def train_config(hand: str) -> config_dict.ConfigDict:
 
     p = cfg.ppo = config_dict.ConfigDict()
     p.num_envs = 4096
-    p.unroll_length = 32
-    # 4096 x 32 steps per update, split into 32 minibatches of 128 x 32 steps, 4 passes: 128
-    # gradient steps per 131k env steps, about the original's ratio (16 per 17.4k) and its
-    # minibatch (~4.4k transitions).
-    p.batch_size = 128
-    p.num_minibatches = 32
+    # 4096 x 8 = 32k env steps per update, 8 minibatches of 512 x 8 = 4k transitions (the
+    # original's 17.4k and ~4.4k), 4 passes. Brax's KL-adaptive rate moves the policy about
+    # `desired_kl` per update whatever its size, so the updates' count is what learns: 131k
+    # steps per update (the first two runs) made 186 updates in 24 M steps (docs/training.md).
+    p.unroll_length = 8
+    p.batch_size = 512
+    p.num_minibatches = 8
     p.num_updates_per_batch = 4
     p.discounting = 0.996
     p.gae_lambda = 0.95

@@ -26,7 +26,7 @@ from graspxl_jax.train import (
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import device_put_replicated
 from graspxl_jax.train.config import evaluates, steps_per_update
-from graspxl_jax.train.run import out_of_time
+from graspxl_jax.train.run import COMPILE_S, out_of_time
 from graspxl_jax.train.wrappers import episode_length
 
 pytestmark = pytest.mark.xdist_group("train")
@@ -314,3 +314,7 @@ def test_time_budget_stops_between_chunks():
     assert not out_of_time(100.0, [90.0, 20.0, 30.0], 140.0)
     assert out_of_time(100.0, [10.0, 50.0, 30.0], 140.0)
     assert not out_of_time(1e6, [1e6], None)  # no budget
+    # A chunk of a phase new to the process also compiles its env.
+    assert out_of_time(100.0, [10.0, 20.0], 120.0 + COMPILE_S - 1, compiles=True)
+    assert not out_of_time(100.0, [10.0, 20.0], 120.0 + COMPILE_S, compiles=True)
+    assert not out_of_time(0.0, [], 1.0, compiles=True)  # the process's first chunk runs

@@ -21,6 +21,9 @@ for hand in $hands; do
   run=experiments/runs/$hand
   runs+=("$run")
   mkdir -p "$run"
+  # Empty folders (a moved or deleted run's, left on the device's copy of the tree, which the
+  # sync does not remove) would read as checkpoints without a manifest.
+  find "$run" -mindepth 1 -type d -empty -delete
   if [ -f "$run/manifest.json" ]; then args=(--resume "$run" ${RESUME_SET:+--set $RESUME_SET})
   else args=(--hand "$hand" --out "$run" "$@"); fi
   ( echo "== $(date -u +%FT%TZ) $(nvidia-smi --query-gpu=name --format=csv,noheader)"

@@ -152,12 +152,20 @@ def resume_diffs(stored: dict | None, identity: dict) -> list[str]:
     return _diff(stored, identity)
 
 
-def out_of_time(elapsed: float, chunk_s: Sequence[float], max_seconds: float | None) -> bool:
+# Seconds a chunk of a phase this process has not trained yet may spend compiling it (a new
+# env program: ~4 minutes cold on an H100, the seventh session; nothing with the cache warm).
+COMPILE_S = 300.0
+
+
+def out_of_time(
+    elapsed: float, chunk_s: Sequence[float], max_seconds: float | None, compiles: bool = False
+) -> bool:
     """Whether the next chunk could end past the budget.
 
     The next chunk is taken to last as long as the slowest chunk after this process's first
     (which also compiled; chunks with an eval take longer than those without), or as the
-    first while it is the only one.
+    first while it is the only one, plus `COMPILE_S` when it ``compiles`` (its phase is new to
+    this process: the switch to phase `free` compiles another env).
 
     Args:
       elapsed: seconds since the process started training; chunk_s: the durations of the
@@ -167,7 +175,7 @@ def out_of_time(elapsed: float, chunk_s: Sequence[float], max_seconds: float | N
     if max_seconds is None or not chunk_s:
         return False
     pace = max(chunk_s[1:]) if len(chunk_s) > 1 else chunk_s[0]
-    return elapsed + pace > max_seconds
+    return elapsed + pace + (COMPILE_S if compiles else 0.0) > max_seconds
 
 
 def _ppo_kwargs(cfg) -> dict:
@@ -249,11 +257,11 @@ def train(
     scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
-    start, chunk_s = time.monotonic(), []
+    start, chunk_s, phases_run = time.monotonic(), [], set()
     try:
         for chunk in chunks[done:]:
             elapsed = time.monotonic() - start
-            if out_of_time(elapsed, chunk_s, max_seconds):
+            if out_of_time(elapsed, chunk_s, max_seconds, chunk.phase not in phases_run):
                 logger.note(f"time budget: stop after {elapsed:.0f} s, before chunk {chunk.index}")
                 break
             chunk_start = time.monotonic()
@@ -298,6 +306,7 @@ def train(
             manifest["steps_done"] = chunk.end
             ckpt.write_json_atomic(manifest_path, manifest)
             chunk_s.append(time.monotonic() - chunk_start)
+            phases_run.add(chunk.phase)
     finally:
         logger.close()
     return manifest

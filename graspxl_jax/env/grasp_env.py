@@ -231,7 +231,7 @@ class GraspEnv(Env):
     # -- pieces ---------------------------------------------------------------------------
     def _lift(self, t: jax.Array) -> jax.Array:
         """The midpoint target's rise (m) at step ``t``: 0 until grasp + hold, then linear.
-        None in phase `fixed` (the object cannot rise)."""
+        Zero in phase `fixed` (the object cannot rise)."""
         cfg = self._cfg
         if cfg.lift_steps <= 0 or cfg.phase == "fixed":
             return jnp.zeros(())

@@ -192,7 +192,8 @@ class GraspEnv(Env):
         t = info["t"] + 1
 
         # Lift: the midpoint target rises after grasp + hold (phase `free`).
-        lift, lift_step = self._lift(t), self._lift(t) - self._lift(t - 1)
+        lift = self._lift(t)
+        lift_step = lift - self._lift(t - 1)
         up = jnp.array([0.0, 0.0, 1.0])
         goal = objective._replace(midpoint=objective.midpoint + up * lift)
 

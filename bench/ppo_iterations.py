@@ -22,17 +22,16 @@ import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))  # the learning test's hand and task
 
 
 def run(steps: int, trajectories: int, schedule: str, seed: int) -> tuple[float, int, float]:
     """Final eval reward, PPO updates and wall seconds of one training run."""
-    sys.path.insert(0, str(ROOT / "tests"))
     from helpers import box_asset
     from test_train_learning import LEARNING
 
     from graspxl_jax.train import apply_overrides, train, train_config
 
-    per_update = trajectories * 12  # unroll_length 12
     overrides = [o for o in LEARNING if not o.startswith(("ppo.learning_rate", "total", "curr"))]
     overrides += [
         f"total_steps={steps}",
@@ -49,6 +48,7 @@ def run(steps: int, trajectories: int, schedule: str, seed: int) -> tuple[float,
         for key in cfg.reward.fixed:
             cfg.reward.fixed[key] = 0.0
         cfg.reward.fixed.midpoint = -10.0
+    per_update = trajectories * cfg.ppo.unroll_length
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         manifest = train(cfg, [("box", box_asset())], pathlib.Path(tmp) / "run", progress=False)

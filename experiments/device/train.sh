@@ -5,9 +5,9 @@
 # A new run takes its train options from experiments/device/runs/<RUN>.args where that exists
 # (whitespace-separated words, '#' comments), else from the command line. Returns
 # $OUT/train.tar (the run directories and their logs, experiments/runs/<RUN>/train.log: unpack
-# it over the checkout) and the compile
-# cache (training's entries only) as $OUT/jaxcache.tar.NN, 15 MB parts, when it fits in four
-# (carry them back in .jaxcache/ and the next call skips the compile on the same card).
+# it over the checkout) and the compile cache (training's entries only) as
+# $OUT/jaxcache.tar.NN, 15 MB parts, when it fits in four (carry them back in .jaxcache/ and
+# the next call skips the compile on the same card).
 # Usage (device): [RESUME_SET="key=value ..."] experiments/device/train.sh "RUN [RUN...]" MINUTES
 #   [train options for new runs]   (RESUME_SET: --set overrides a resumed run accepts, e.g.
 #   curriculum.eval_every=4)

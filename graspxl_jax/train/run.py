@@ -257,11 +257,12 @@ def train(
     scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
-    start, chunk_s, phases_run = time.monotonic(), [], set()
+    start, chunk_s = time.monotonic(), []
     try:
         for chunk in chunks[done:]:
             elapsed = time.monotonic() - start
-            if out_of_time(elapsed, chunk_s, max_seconds, chunk.phase not in phases_run):
+            # A phase other than the built env's compiles a new env (phases only go forward).
+            if out_of_time(elapsed, chunk_s, max_seconds, chunk.phase != env_phase):
                 logger.note(f"time budget: stop after {elapsed:.0f} s, before chunk {chunk.index}")
                 break
             chunk_start = time.monotonic()
@@ -306,7 +307,6 @@ def train(
             manifest["steps_done"] = chunk.end
             ckpt.write_json_atomic(manifest_path, manifest)
             chunk_s.append(time.monotonic() - chunk_start)
-            phases_run.add(chunk.phase)
     finally:
         logger.close()
     return manifest

@@ -52,6 +52,9 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     cfg = default_config("free")
     with cfg.unlocked():
         cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = 40, 0, 20
+    # MuJoCo's default: the box then lies perfectly still (at 10 MJX kicks it up ~0.2 mm every
+    # ~9 steps, which this exact cost check would see).
+    cfg.impratio = 1.0
     env = make_batched_env(scene, [box_asset()], 1, cfg)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
     objective = jax.jit(env.reset)(keys).info["objective"]
@@ -77,3 +80,30 @@ def test_the_lift_raises_the_target_in_phase_free_only():
 
     fixed = make_batched_env(scene, [box_asset()], 1, default_config("fixed"))
     assert float(fixed.env._lift(jnp.int32(1000))) == 0.0
+
+
+def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
+    """MuJoCo's friction stiffness comes from the env config (part of a run's identity), not
+    from the scene: the model handed to every physics substep carries ``cfg.impratio``."""
+    from mujoco import mjx
+
+    from graspxl_jax.env import grasp_env
+
+    hand = resolve_hand("test_train_learning:TINY_HAND")
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    seen = []
+
+    def step(m, d):
+        seen.append(float(m.opt.impratio))
+        return d
+
+    monkeypatch.setattr(grasp_env.mjx, "step", step)
+    data = mjx.make_data(scene.mjx_model)
+    for ratio in (1.0, 18.0):
+        cfg = default_config("free")
+        cfg.impratio = ratio
+        env = make_batched_env(scene, [box_asset()], 1, cfg).env
+        env._physics(scene.mjx_model, data, data)
+    assert float(scene.mjx_model.opt.impratio) == 1.0
+    assert seen == [1.0, 18.0]  # one trace of the substep scan per env
+    assert default_config().impratio > 1.0

@@ -284,9 +284,9 @@ def test_solver_and_bench_overrides(scene):
     assert scene.mj_model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     with pytest.raises(SceneError, match="solver"):
         SceneConfig(solver="pgs")
-    cfg = scene_config(4, ["max_contact_points=32", "cone=elliptic", "impratio=2"])
-    got = (cfg.n_pieces, cfg.max_contact_points, cfg.cone, cfg.impratio)
-    assert got == (4, 32, "elliptic", 2.0)
+    cfg = scene_config(4, ["max_contact_points=32", "cone=elliptic", "ls_iterations=2"])
+    got = (cfg.n_pieces, cfg.max_contact_points, cfg.cone, cfg.ls_iterations)
+    assert got == (4, 32, "elliptic", 2)
     for bad in (["nope=1"], ["max_contact_points"], ["iterations=four"], ["table_half_size=1"]):
         with pytest.raises(GraspXLError):
             scene_config(4, bad)

@@ -28,11 +28,11 @@ from graspxl_jax.scene.build import Scene
 SETTLE_SECONDS = (1.0, 8.0)  # the drop settles at least / at most this long (s)
 SETTLE_SPEED = (1e-3, 1e-2)  # at rest: object speed below (m/s, rad/s)
 SETTLE_NUDGE = 0.05  # rad/s about x and y at the drop: an object balanced on an edge falls
-_rest_cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
+_rest_cache: dict[tuple[str, str, float], tuple[np.ndarray, np.ndarray]] = {}
 
 
 def settle_rest_pose(
-    mj_model: mujoco.MjModel, scene: Scene, asset: ObjectAsset
+    mj_model: mujoco.MjModel, scene: Scene, asset: ObjectAsset, impratio: float | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Drop the object onto the table (hand parked above) and return its rest pose.
 
@@ -40,15 +40,19 @@ def settle_rest_pose(
     bounds): a fixed 1.5 s left the hammers still toppling off their heads, and they then fell
     over in the episode before the hand arrived. The drop starts with a slight spin
     (`SETTLE_NUDGE`) so that an object balanced in an unstable equilibrium falls here too;
-    stable poses (a bottle standing) keep. Native MuJoCo, once per asset and hand (cached in
-    memory by asset id).
+    stable poses (a bottle standing) keep. Native MuJoCo, once per asset, hand and
+    ``impratio`` (cached in memory by asset id). ``impratio``: the env's (it sets how deep a
+    pyramidal contact settles); None: the model's.
 
     Returns:
       ``(3,)`` position and ``(4,)`` w,x,y,z orientation of the object frame at rest.
     """
-    key = (scene.hand.name, asset.id)
+    ratio = float(mj_model.opt.impratio if impratio is None else impratio)
+    key = (scene.hand.name, asset.id, ratio)
     if key in _rest_cache:
         return _rest_cache[key]
+    mj_model = copy.copy(mj_model)
+    mj_model.opt.impratio = ratio
     idx = scene.index
     d = mujoco.MjData(mj_model)
     wz = idx.wrist_qpos_adr[2]
@@ -71,11 +75,14 @@ def settle_rest_pose(
     return pose
 
 
-def stack_object_data(batch: ObjectBatch, assets: Sequence[ObjectAsset]) -> ObjectData:
-    """`ObjectData` of the K assets stacked on a leading axis (``points`` ``(K, N, 3)`` ...)."""
+def stack_object_data(
+    batch: ObjectBatch, assets: Sequence[ObjectAsset], impratio: float | None = None
+) -> ObjectData:
+    """`ObjectData` of the K assets stacked on a leading axis (``points`` ``(K, N, 3)`` ...),
+    rest poses settled at ``impratio`` (the env's; None: the models')."""
     rows = []
     for asset, mj_model in zip(assets, batch.mj_models, strict=True):
-        pos, quat = settle_rest_pose(mj_model, batch.scene, asset)
+        pos, quat = settle_rest_pose(mj_model, batch.scene, asset, impratio)
         rows.append(
             ObjectData(
                 points=np.asarray(asset.points, np.float32),
@@ -209,7 +216,8 @@ def make_batched_env(
     if assignment is None:
         assignment = np.arange(n_worlds) % len(assets)
     batch = build_object_batch(scene, assets, assignment)
-    objects = stack_object_data(batch, assets)
+    config = config if config is not None else default_config()
+    objects = stack_object_data(batch, assets, config.impratio)
     obj0 = jax.tree.map(lambda x: x[0], objects)
-    env = GraspEnv(batch.scene, obj0, config if config is not None else default_config())
+    env = GraspEnv(batch.scene, obj0, config)
     return WorldBatch(env, batch, objects)

@@ -6,6 +6,11 @@ from ml_collections import config_dict
 
 PHASES = ("fixed", "free")
 
+# MuJoCo `impratio` of the stepped model. 10 (Menagerie's Shadow hand's choice, "for better
+# noslip"): the PD baseline lifts 54 % of the non-flat validation trials at 10, 41 % at 1 and
+# 46 % at 30 (docs/design.md, Physics).
+IMPRATIO = 10.0
+
 # Reward weights, phase `fixed` -> phase `free` (the original's curriculum; see docs/design.md).
 # Object velocity and spin: the original code's split (linear 1.5, angular 0.01), not the paper's
 # 0.1 on both, which made spin the largest penalty of phase `free` (docs/training.md).
@@ -56,6 +61,9 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg = config_dict.ConfigDict()
     cfg.phase = phase
     cfg.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (5 ms)
+    # Friction-to-normal contact stiffness (MuJoCo `impratio`, set on the model the env steps,
+    # whatever the scene's): MuJoCo's soft friction lets a held object creep out of the grip.
+    cfg.impratio = IMPRATIO
     cfg.grasp_steps = 100
     cfg.hold_steps = 30
     cfg.lift_steps = 0  # after hold, the target rises (phase `free` only; evaluation: 50)

@@ -240,9 +240,11 @@ class GraspEnv(Env):
         return cfg.lift_height * jnp.clip((t - t0) / cfg.lift_steps, 0.0, 1.0)
 
     def _physics(self, m: mjx.Model, data: mjx.Data, start: mjx.Data) -> mjx.Data:
-        """``n_substeps`` MJX steps; in phase `fixed` the object is held at its start pose."""
+        """``n_substeps`` MJX steps at the config's ``impratio``; in phase `fixed` the object is
+        held at its start pose."""
         o, v = self._index.object_qpos_adr, self._index.object_dof_adr
         hold = self._cfg.phase == "fixed"
+        m = m.tree_replace({"opt.impratio": jnp.asarray(self._cfg.impratio, jnp.float32)})
         obj_q = start.qpos[o : o + 7]
 
         def sub(d, _):

@@ -66,7 +66,6 @@ class SceneConfig:
       table_top: height of the table top.
       object_pos: ``(3,)`` initial position of the object frame (qpos0).
       cone: ``"pyramidal"`` or ``"elliptic"`` friction cone.
-      impratio: frictional-to-normal impedance ratio.
       solver: ``"newton"`` or ``"cg"`` (conjugate gradient: no Hessian, no factorization).
       iterations: constraint solver iterations.
       ls_iterations: line-search iterations.
@@ -89,7 +88,6 @@ class SceneConfig:
     table_top: float = 0.5
     object_pos: tuple[float, float, float] = (0.0, 0.0, 0.6)
     cone: str = "pyramidal"
-    impratio: float = 1.0
     solver: str = "newton"
     iterations: int = 4
     ls_iterations: int = 8
@@ -165,7 +163,6 @@ def build_scene(
     opt.timestep = config.timestep
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     opt.cone = _CONES[config.cone]
-    opt.impratio = config.impratio
     opt.iterations = config.iterations
     opt.ls_iterations = config.ls_iterations
     opt.solver = _SOLVERS[config.solver]

@@ -220,7 +220,15 @@ class Rollout:
         oracle = hand == ORACLE_HAND
         assets = _oracle_assets() if oracle else [box_asset()]
         self.hand = hand
-        self.scene, self.env = small_env(hand, assets, n_worlds=2)
+        # The oracle compares feature extraction with native MuJoCo at a probe pushed into the
+        # object, and the per-link force split between two touching phalanges is sensitive to
+        # where that probe lands: it keeps MuJoCo's default impratio (rest pose and steps), at
+        # which the probe was chosen (at the env's 10 the object settles elsewhere and MJX and
+        # native split the force 0.016 / 0.086 against 0.030 / 0.029).
+        config = default_config()
+        if oracle:
+            config.impratio = 1.0
+        self.scene, self.env = small_env(hand, assets, n_worlds=2, config=config)
         self.fn = make_rollout(self.env, with_features=oracle)
         n, nu, nq = self.env.n_worlds, self.env.action_size, self.scene.mj_model.nq
         rng = np.random.default_rng(0)

@@ -8,6 +8,7 @@ from helpers import box_asset, capsule_asset
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import batch as env_batch
+from graspxl_jax.env.config import IMPRATIO
 from graspxl_jax.scene.batch import build_object_batch
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train.run import resolve_hand
@@ -22,7 +23,7 @@ def scene():
 def _rest(scene, asset):
     """Rest pose: height of the object frame above the table (m) and its z axis ``(3,)``."""
     model = build_object_batch(scene, [asset], np.zeros(1, int)).mj_models[0]
-    pos, quat = env_batch.settle_rest_pose(model, scene, asset)
+    pos, quat = env_batch.settle_rest_pose(model, scene, asset, IMPRATIO)
     axis = np.asarray(rot.quat_to_mat(np.asarray(quat, np.float32)))[:, 2]
     return pos[2] - scene.config.table_top, axis
 
@@ -30,6 +31,7 @@ def _rest(scene, asset):
 def _drift(scene, asset, pose, seconds=2.0):
     """How far the object moves (m, deg) in ``seconds`` more from ``pose``, hand parked."""
     model = build_object_batch(scene, [asset], np.zeros(1, int)).mj_models[0]
+    model.opt.impratio = IMPRATIO  # the env's, at which the pose settled
     ix = scene.index
     d = mujoco.MjData(model)
     d.qpos[ix.wrist_qpos_adr[2]] = d.ctrl[ix.wrist_actuator_ids[2]] = 1.5
@@ -49,7 +51,7 @@ def test_an_upright_capsule_lies_down_and_stays(scene, monkeypatch):
     height, axis = _rest(scene, capsule)
     assert abs(axis[2]) < 0.2, axis
     assert height < 0.03
-    pose = env_batch._rest_cache[(scene.hand.name, capsule.id)]
+    pose = env_batch._rest_cache[(scene.hand.name, capsule.id, IMPRATIO)]
     moved, turned = _drift(scene, capsule, pose)
     assert moved < 1e-3 and turned < 1.0, (moved, turned)
 

@@ -1,6 +1,7 @@
-"""The wrist control scheme (tiny hand, CPU): a constant residual action offsets the wrist's PD
+"""The control scheme (tiny hand, CPU): a constant residual action offsets the wrist's PD
 target by ``action x action_std_wrist`` on top of the guidance, once per step; it never
-accumulates into a velocity command that outruns the guidance."""
+accumulates into a velocity command that outruns the guidance. The fingers' targets are the
+finger guidance's reference (closing once the hand arrives) plus the accumulated residual."""
 
 import jax
 import jax.numpy as jnp
@@ -43,6 +44,51 @@ def test_a_constant_wrist_action_offsets_where_the_midpoint_settles():
     assert np.ptp(err[-20:], axis=0).max() < 0.05  # settled, not drifting
 
 
+def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual():
+    """Free air 10 cm short of the object, zero wrist actions. World 0 acts 0 on the fingers:
+    closing starts when the midpoint comes within `close_distance` (before `close_latest`),
+    the reference moves `finger_guidance_step` per step and the targets end at the closed
+    pose. World 1 opens at full action for the first 10 steps, then acts 0: its targets end
+    that residual (10 x action_std_finger) short of the closed pose. Off, nothing closes."""
+    hand = resolve_hand("test_train_learning:TINY_HAND")
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    cfg = default_config("fixed")
+    env = make_batched_env(scene, [box_asset()], 2, cfg)
+    keys = jnp.stack([jax.random.split(jax.random.PRNGKey(0), 2)[1]] * 2)
+    objective = jax.jit(env.reset)(keys).info["objective"]
+    free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
+    fingers = np.asarray(scene.index.finger_actuator_ids)
+    opening = jnp.zeros((2, env.action_size)).at[1, fingers].set(-1.0)
+
+    def run(env):
+        def body(s, t):
+            s = env.step(s, jnp.where(t < 10, opening, 0.0))
+            return s, (s.info["closing"], s.info["targets"][:, fingers], s.obs[:, -1])
+
+        state = env.reset_to(keys, free_air)
+        return jax.lax.scan(body, state, jnp.arange(cfg.grasp_steps))[1]
+
+    closing, targets, flag = (np.asarray(x) for x in jax.jit(lambda: run(env))())
+    start = int(np.argmax(closing[:, 0]))
+    assert 0 < start < cfg.close_latest * cfg.grasp_steps  # arrived, then closed
+    assert (closing[start:, 0] == 1).all() and (flag == closing).all()
+    lo, hi = scene.mj_model.actuator_ctrlrange[fingers].T
+    closed = lo + cfg.closure * (hi - lo)  # the tiny hand's flexion ranges: far end high
+    open_t = targets[start - 1, 0]
+    steps = np.diff(targets[start - 1 :, 0], axis=0)
+    assert steps.max() <= cfg.finger_guidance_step + 1e-6 and steps.min() >= -1e-6
+    np.testing.assert_allclose(targets[-1, 0], closed, atol=1e-5)
+    assert (open_t < closed - 0.5).all()
+    np.testing.assert_allclose(targets[-1, 1], closed - 10 * cfg.action_std_finger, atol=1e-5)
+
+    off = default_config("fixed")
+    off.finger_guidance = False
+    env_off = make_batched_env(scene, [box_asset()], 2, off)
+    _, targets_off, _ = (np.asarray(x) for x in jax.jit(lambda: run(env_off))())
+    np.testing.assert_allclose(targets_off[-1, 0], targets_off[0, 0], atol=1e-6)
+    assert env_off.observation_size == env.observation_size - 1
+
+
 def test_the_lift_raises_the_target_in_phase_free_only():
     """Phase `free` with a lift: after grasp + hold the midpoint target rises by
     ``lift_height`` and the hand follows it (in free air); an object left at rest then costs
@@ -73,7 +119,8 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     np.testing.assert_allclose(obj_vel[45:60], scale * rate**2, rtol=1e-3)  # box at rest
     assert abs(obj_vel[-1]) < 1e-6  # the target stopped at 20 cm up
     assert err[35:].max() < 6.0 and err[-1] < 0.5, err  # the hand follows the target up
-    np.testing.assert_allclose(np.asarray(obs)[[39, 49, 59, 69], 0, -1], [0, 0.5, 1, 1], atol=1e-6)
+    progress = np.asarray(obs)[[39, 49, 59, 69], 0, -2]  # the last input: the closing flag
+    np.testing.assert_allclose(progress, [0, 0.5, 1, 1], atol=1e-6)
     mid = lambda s: s.pipeline_state.site_xpos[0, np.asarray(scene.index.midpoint_site_ids)]  # noqa: E731
     rise = float(mid(last).mean(0)[2] - (free_air.midpoint[0, 2]))
     assert abs(rise - cfg.lift_height) < 0.02

@@ -97,6 +97,7 @@ LEARNING = [
     "network.policy_hidden_layer_sizes=(32,32)",
     "network.value_hidden_layer_sizes=(32,32)",
     "env.guidance=False",
+    "env.finger_guidance=False",
     "env.start_distance=0.04",
     "env.action_std_finger=0.1",
     "env.action_std_wrist=0.0",

@@ -73,6 +73,16 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.guidance = True  # objective-driven wrist guidance (ablation: False)
     cfg.guidance_pos_step = 0.05  # m, max guidance bias per control step (~1 m/s far away)
     cfg.guidance_rot_step = 0.1  # rad
+    # Finger guidance: once the midpoint is within `close_distance` of the target (or from
+    # `close_latest` of the grasp steps on), a reference pose moves `finger_guidance_step` per
+    # step toward a closed grasp (each flexion joint `closure` of its range from the near end);
+    # the finger PD targets are that reference plus the policy's accumulated residual. A policy
+    # acting 0 is then the PD baseline's grasp; off (False): the residual alone, as the paper.
+    cfg.finger_guidance = True
+    cfg.finger_guidance_step = 0.03  # rad per control step
+    cfg.closure = 0.8
+    cfg.close_distance = 0.03  # m
+    cfg.close_latest = 0.8  # fraction of grasp_steps
     cfg.distance_features = True  # nearest-point vectors (ablation: False)
     cfg.start_distance = 0.3  # m, wrist start from the target midpoint along -heading
     cfg.force_cap = 5.0  # lambda: forces capped at lambda * object weight

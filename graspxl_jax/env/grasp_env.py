@@ -2,7 +2,8 @@
 
 ``reset(rng) -> State`` samples an objective with the paper's heuristics; ``reset_to(rng,
 objective)`` takes a user's. ``step(state, action) -> State`` applies residual PD targets plus
-the objective-driven wrist guidance for one 10 ms control step (2 physics steps of 5 ms).
+the objective-driven wrist and finger guidance for one 10 ms control step (2 physics steps of
+5 ms).
 The env reads ``self._mjx_model`` and ``self._object`` on every call: `WorldBatch` swaps them
 per world so that different worlds hold different objects.
 """
@@ -42,6 +43,28 @@ def open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mujoco.mj_forward(m, d)
     mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
     return d.qpos.copy(), d.actuator_length.copy(), mid  # wrist at the origin, identity
+
+
+def closed_pose(ctrlrange: np.ndarray, closure: float, tolerance: float = 0.2):
+    """The closed-pose targets of finger actuators from their control ranges.
+
+    Each actuator whose range is lopsided (a flexion-like joint) closes to ``closure`` of the
+    way from the range's near end (nearer 0) to its far end; a range symmetric about 0
+    (``|lo + hi| <= tolerance * (hi - lo)``: abduction, twist) does not move.
+
+    Args:
+      ctrlrange: ``(A, 2)`` low, high.
+      closure: fraction of the way from the near end to the far end, in [0, 1].
+      tolerance: how lopsided a range must be to close.
+
+    Returns:
+      ``(A,)`` closed targets and ``(A,)`` bool: which actuators close (the others hold).
+    """
+    lo, hi = np.asarray(ctrlrange, np.float64).T
+    moving = np.abs(lo + hi) > tolerance * (hi - lo)
+    far_is_hi = np.abs(hi) >= np.abs(lo)
+    near, far = np.where(far_is_hi, lo, hi), np.where(far_is_hi, hi, lo)
+    return near + closure * (far - near), moving
 
 
 def hand_extent(scene: Scene) -> HandExtent:
@@ -115,6 +138,9 @@ class GraspEnv(Env):
         self._wrist_act = np.asarray(idx.wrist_actuator_ids)
         self._finger_act = np.asarray(idx.finger_actuator_ids)
         self._finger_range = m.actuator_ctrlrange[self._finger_act].astype(np.float32)
+        closed, moving = closed_pose(self._finger_range, self._cfg.closure)
+        self._finger_closed = closed.astype(np.float32)
+        self._finger_moving = moving.astype(np.float32)
         self._wrist_range = m.jnt_range[
             [int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in idx.wrist_qpos_adr]
         ].astype(np.float32)
@@ -123,7 +149,8 @@ class GraspEnv(Env):
         self._abduction = np.array([n.endswith("abd") for n in names], np.float32)
         self._anatomy = scene.hand.anatomy
         self._extent = hand_extent(scene)
-        self._obs_size = int(self._observe(self._dummy_features(), jnp.zeros(())).shape[0])
+        dummy = self._observe(self._dummy_features(), jnp.zeros(()), jnp.zeros(()))
+        self._obs_size = int(dummy.shape[0])
 
     # -- contract -------------------------------------------------------------------------
     @property
@@ -174,11 +201,13 @@ class GraspEnv(Env):
         info = dict(
             objective=objective,
             targets=ctrl,
+            finger_ref=ctrl[self._finger_act],  # finger guidance's reference (A,)
+            closing=jnp.zeros(()),  # 1 once the finger guidance closes
             t=jnp.zeros((), jnp.int32),
             rng=rng,
         )
         f = self._features(data, objective)
-        obs = self._observe(f, jnp.zeros(()))
+        obs = self._observe(f, jnp.zeros(()), jnp.zeros(()))
         reward, terms = self._reward(f, jnp.zeros(3))
         metrics = self._metrics(f, terms)
         return State(data, obs, jnp.zeros(()), jnp.zeros(()), metrics, info)
@@ -197,10 +226,14 @@ class GraspEnv(Env):
         up = jnp.array([0.0, 0.0, 1.0])
         goal = objective._replace(midpoint=objective.midpoint + up * lift)
 
-        # Fingers: residual PD targets.
+        # Fingers: the guidance's reference plus the accumulated residual (its excess over the
+        # range dropped, so that it never winds up).
+        mid = data.site_xpos[np.asarray(idx.midpoint_site_ids)].mean(0)
+        ref, closing = self._finger_guidance(info, mid, goal, t)
         fa = a[self._finger_act]
         lo, hi = self._finger_range[:, 0], self._finger_range[:, 1]
-        finger = jnp.clip(info["targets"][self._finger_act] + fa * cfg.action_std_finger, lo, hi)
+        residual = info["targets"][self._finger_act] - info["finger_ref"]
+        finger = jnp.clip(ref + residual + fa * cfg.action_std_finger, lo, hi)
 
         # Wrist: current joints + guidance + this step's residual (not accumulated: a constant
         # action offsets the settled midpoint by action x std; the original's scheme). Without
@@ -208,7 +241,7 @@ class GraspEnv(Env):
         wrist_q = data.qpos[np.asarray(idx.wrist_qpos_adr)]
         wrist = wrist_q + a[self._wrist_act] * cfg.action_std_wrist
         if cfg.guidance:
-            wrist = wrist + self._guidance(data, goal)
+            wrist = wrist + self._guidance(data, mid, goal)
         else:
             wrist = wrist.at[2].add(lift_step)
         wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])
@@ -221,10 +254,10 @@ class GraspEnv(Env):
         displaced = (cfg.phase == "free") & (f.displacement > cfg.displacement_limit)
         done = (unstable | displaced).astype(jnp.float32)
         progress = lift / cfg.lift_height if cfg.lift_height > 0 else jnp.zeros(())
-        obs = jnp.where(unstable, 0.0, self._observe(f, progress))
+        obs = jnp.where(unstable, 0.0, self._observe(f, progress, closing))
         reward = jnp.where(unstable, 0.0, reward)
         metrics = self._metrics(f, terms)
-        info = dict(info, targets=ctrl, t=t)
+        info = dict(info, targets=ctrl, finger_ref=ref, closing=closing, t=t)
         return state.replace(
             pipeline_state=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info
         )
@@ -258,15 +291,35 @@ class GraspEnv(Env):
         data, _ = jax.lax.scan(sub, data, None, length=self._n_substeps)
         return data
 
-    def _guidance(self, data: mjx.Data, goal: Objective) -> jax.Array:
-        """Wrist PD-target bias toward the objective: ``(6,)`` (slides, hinges).
+    def _finger_guidance(
+        self, info: dict, mid: jax.Array, goal: Objective, t: jax.Array
+    ) -> tuple[jax.Array, jax.Array]:
+        """The finger reference ``(A,)`` and the closing flag ``()`` after this step.
 
-        Translation: target minus current midpoint (the slides are world-aligned). Rotation:
-        the rotation vector from the current to the target hand frame, mapped to the hinge
-        chain through its world axes (damped least squares), each part step-limited.
+        Closing starts (and stays on) once the midpoint ``mid`` ``(3,)`` is within
+        ``close_distance`` of the goal's, or from ``close_latest`` of the grasp steps on; the
+        reference then moves at most ``finger_guidance_step`` per step toward the closed pose.
+        Off (``finger_guidance`` False): the reference stays at the open pose.
         """
         cfg = self._cfg
-        mid = data.site_xpos[np.asarray(self._index.midpoint_site_ids)].mean(0)
+        if not cfg.finger_guidance:
+            return info["finger_ref"], info["closing"]
+        near = jnp.linalg.norm(goal.midpoint - mid) < cfg.close_distance
+        late = t >= cfg.close_latest * cfg.grasp_steps
+        closing = jnp.maximum(info["closing"], (near | late).astype(jnp.float32))
+        ref = info["finger_ref"]
+        step = cfg.finger_guidance_step * closing * self._finger_moving
+        return ref + jnp.clip(self._finger_closed - ref, -step, step), closing
+
+    def _guidance(self, data: mjx.Data, mid: jax.Array, goal: Objective) -> jax.Array:
+        """Wrist PD-target bias toward the objective: ``(6,)`` (slides, hinges).
+
+        Translation: target minus the current midpoint ``mid`` ``(3,)`` (the slides are
+        world-aligned). Rotation: the rotation vector from the current to the target hand
+        frame, mapped to the hinge chain through its world axes (damped least squares), each
+        part step-limited.
+        """
+        cfg = self._cfg
         dpos = goal.midpoint - mid
         dpos = dpos * jnp.minimum(1.0, cfg.guidance_pos_step / (jnp.linalg.norm(dpos) + 1e-9))
         frame = data.xmat[self._maps.wrist_body]
@@ -302,8 +355,9 @@ class GraspEnv(Env):
         scaled = {k: v * scales[k] for k, v in terms.items()}
         return sum(scaled.values()), scaled
 
-    def _observe(self, f: Features, lift_progress: jax.Array) -> jax.Array:
-        """Observation vector (hand frame for vectors)."""
+    def _observe(self, f: Features, lift_progress: jax.Array, closing: jax.Array) -> jax.Array:
+        """Observation vector (hand frame for vectors); the closing flag only with finger
+        guidance (the layout of runs made without it)."""
         r = f.hand_frame.T  # world -> hand frame
         weight = self._object.mass * 9.81
         dist_on = 1.0 if self._cfg.distance_features else 0.0
@@ -324,6 +378,8 @@ class GraspEnv(Env):
             dist_on * (f.to_non_graspable @ r.T).ravel(),  # 3 * L
             jnp.atleast_1d(lift_progress),  # 1
         ]
+        if self._cfg.finger_guidance:
+            parts.append(jnp.atleast_1d(closing))  # 1
         return jnp.concatenate(parts)
 
     def _metrics(self, f: Features, terms: dict[str, jax.Array]) -> dict[str, jax.Array]:

@@ -1,7 +1,9 @@
-"""``python -m graspxl_jax.evaluate (--policy DIR | --baseline pd) --objects SRC... [--per-object
-K] [--objectives FILE] [--seed S] [--json OUT] [--hand H] [--set key=value ...]``.
+"""``python -m graspxl_jax.evaluate (--policy DIR | --baseline pd|guidance) --objects SRC...
+[--per-object K] [--objectives FILE] [--seed S] [--json OUT] [--hand H] [--set key=value ...]``.
 
-Evaluates a trained policy (a run or checkpoint directory) or the PD baseline with the paper's
+Evaluates a trained policy (a run or checkpoint directory) or a baseline (``pd``: the paper's PD
+baseline, our heuristic; ``guidance``: the env's wrist and finger guidance alone, a policy that
+acts 0) with the paper's
 protocol (pre-sampled objectives, 100 grasp + 30 hold + 50 lift steps, phase ``free``) and
 prints a paper-style table; ``--json`` writes per-object and overall metrics, the objectives
 and every trial. See docs/evaluation.md.
@@ -31,7 +33,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m graspxl_jax.evaluate", description=__doc__)
     who = p.add_mutually_exclusive_group(required=True)
     who.add_argument("--policy", metavar="DIR", help="run directory or checkpoint directory")
-    who.add_argument("--baseline", choices=("pd",), help="evaluate a baseline instead")
+    who.add_argument(
+        "--baseline",
+        choices=("pd", "guidance"),
+        help="evaluate a baseline instead: pd (closing heuristic), guidance (zero actions)",
+    )
     p.add_argument("--objects", nargs="+", required=True, help="list files, folders, names")
     p.add_argument("--per-object", type=int, default=5, metavar="K", help="objectives per object")
     p.add_argument("--objectives", metavar="FILE", help="JSON objectives (docs/evaluation.md)")
@@ -60,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _controller_setup(args):
     """``(hand spec, env config, make_controller, description)`` of the policy or baseline."""
+    import jax.numpy as jnp
+
     from graspxl_jax.env import default_config
     from graspxl_jax.errors import CheckpointError
     from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller
@@ -68,15 +76,23 @@ def _controller_setup(args):
 
     if args.baseline:
         if not args.hand:
-            raise HandError("--baseline pd needs --hand")
+            raise HandError(f"--baseline {args.baseline} needs --hand")
         cfg = default_config("free")
         cfg.lift_steps = LIFT_STEPS
+        if args.baseline == "guidance":
+
+            def make(env):
+                return lambda state: jnp.zeros((state.obs.shape[0], env.action_size))
+
+            return resolve_hand(args.hand), cfg, make, dict(baseline="guidance")
+        cfg.finger_guidance = False  # the baseline closes the fingers itself
         baseline = PDBaseline()
 
         def make(env):
             return pd_controller(env.unwrapped.scene, env.unwrapped.config, baseline)
 
-        return resolve_hand(args.hand), cfg, make, dict(baseline=dataclasses.asdict(baseline))
+        info = dict(baseline=dataclasses.asdict(baseline))
+        return resolve_hand(args.hand), cfg, make, info
     policy = load_policy(args.policy, args.hand)
     controller = policy_controller(policy)
 

@@ -15,7 +15,9 @@ The paper's PD baseline drives the hand's PD controller to a grasp pose found by
   midpoint is within ``close_distance`` of the target, or from ``close_latest`` (a fraction of
   the grasp steps) on in any case.
 
-It runs through the same env and metrics as a policy: ``controller(state) -> action``.
+It runs through the same env and metrics as a policy: ``controller(state) -> action``, with
+the env's own finger guidance off (``finger_guidance=False``; the baseline closes the fingers
+itself). The env's finger guidance is this closing rule, for a policy's residual to start from.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import State
 
+from graspxl_jax.env.grasp_env import closed_pose
 from graspxl_jax.scene.build import Scene
 
 Controller = Callable[[State], jax.Array]
@@ -58,23 +61,6 @@ class PDBaseline:
             raise ValueError(f"closure must be in [0, 1], got {self.closure}")
         if min(self.press, self.close_distance, self.close_latest) < 0:
             raise ValueError("press, close_distance and close_latest must be >= 0")
-
-
-def closed_pose(ctrlrange: np.ndarray, closure: float, tolerance: float):
-    """The closed-pose targets of finger actuators from their control ranges.
-
-    Args:
-      ctrlrange: ``(A, 2)`` low, high.
-      closure: see `PDBaseline`; tolerance: its ``symmetric_tolerance``.
-
-    Returns:
-      ``(A,)`` closed targets and ``(A,)`` bool: which actuators close (the others hold).
-    """
-    lo, hi = np.asarray(ctrlrange, np.float64).T
-    moving = np.abs(lo + hi) > tolerance * (hi - lo)
-    far_is_hi = np.abs(hi) >= np.abs(lo)
-    near, far = np.where(far_is_hi, lo, hi), np.where(far_is_hi, hi, lo)
-    return near + closure * (far - near), moving
 
 
 def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Controller:

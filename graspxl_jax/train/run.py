@@ -342,12 +342,13 @@ def config_from_dict(data: dict):
 def _with_legacy_values(stored: dict) -> dict:
     """Keys added with a default that changed behaviour, at the value that keeps it for runs
     made before them: no observation clip, the spin penalty that ``object_velocity`` then
-    included (their episodes had no lift, so its linear part is unchanged), and MuJoCo's
-    default contact ``impratio`` of 1."""
+    included (their episodes had no lift, so its linear part is unchanged), MuJoCo's
+    default contact ``impratio`` of 1 and no finger guidance."""
     if "network" in stored:
         stored["network"].setdefault("obs_clip", 0.0)
     if "env" in stored:
         stored["env"].setdefault("impratio", 1.0)
+        stored["env"].setdefault("finger_guidance", False)
     for scales in stored.get("reward", {}).values():
         if "object_velocity" in scales:
             scales.setdefault("object_spin", scales["object_velocity"])

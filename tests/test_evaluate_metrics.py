@@ -120,3 +120,33 @@ def test_missing_keys_and_table():
     assert lines[-1].startswith("overall") and f"{100 * 3 / 7:.1f}" in lines[-1]
     assert len(lines) == 2 + len(NAMES) + 2  # title, header, objects, rule, overall
     assert "-" in metrics.format_table(summary, "successful").splitlines()[4]
+
+
+def test_outcomes_say_where_each_trial_failed():
+    """Hand-built contacts and lifts for one trial per outcome (T = 6, the lift after step 4),
+    against the rule written out: success, unstable, then no contact at the last hold step,
+    none at the end, lifted no more than the success height, else off target."""
+    n_contacts = np.array(
+        [
+            [3, 3, 0, 2, 2, 2],  # step 3 (hold end): held in all but trial 2
+            [3, 3, 0, 0, 2, 2],
+            [3, 3, 1, 0, 2, 2],  # trial 2: contact again during the lift, not held at its start
+        ],
+        float,
+    )
+    steps = {
+        "n_contacts": np.concatenate([np.zeros((3, 6)), n_contacts]),
+        "lift": np.tile([0.15, 0.15, 0.15, 0.15, 0.05, 0.15], (6, 1)),
+        "success": np.zeros((6, 6)),
+        "unstable": np.zeros((6, 6)),
+    }
+    steps["success"][-1, 0] = 1.0
+    steps["unstable"][1, 1] = 1.0
+    got = metrics.outcomes(steps, hold_end=4, success_lift=0.1)
+    want = ["success", "unstable", "not_held", "dropped", "not_lifted", "off_target"]
+    assert list(got) == want == list(metrics.OUTCOMES)
+    trials = {k: np.zeros(6) for k in metrics.ERROR_KEYS}
+    trials.update(success=got == "success", unstable=got == "unstable", outcome=got)
+    stats = metrics.group_stats(trials)
+    assert stats["outcomes"] == dict.fromkeys(want, 1)
+    assert metrics.format_outcomes({"overall": stats}).startswith("outcomes: success 1, ")

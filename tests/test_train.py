@@ -267,9 +267,11 @@ def test_runs_made_before_a_config_key_existed_resume():
     for scales in legacy["config"]["reward"].values():
         del scales["object_spin"]
     del legacy["config"]["env"]["impratio"]
+    del legacy["config"]["env"]["finger_guidance"]
     back = config_from_dict(legacy["config"])
     assert back.network.obs_clip == 0.0
     assert back.env.impratio == 1.0 != cfg.env.impratio
+    assert not back.env.finger_guidance and cfg.env.finger_guidance
     assert back.reward.free.object_spin == back.reward.free.object_velocity == -1.5
     assert any("obs_clip" in d for d in resume_diffs(legacy, identity))
     newer = copy.deepcopy(identity)

@@ -8,10 +8,14 @@ same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> ac
 from graspxl_jax.evaluate.baseline import Controller, PDBaseline, closed_pose, pd_controller
 from graspxl_jax.evaluate.metrics import (
     ERROR_KEYS,
+    OUTCOMES,
+    RECORD_KEYS,
     STEP_KEYS,
     final_metrics,
+    format_outcomes,
     format_table,
     group_stats,
+    outcomes,
     summarize,
 )
 from graspxl_jax.evaluate.objectives import ObjectiveSpec, parse_entries, read_objectives
@@ -20,6 +24,8 @@ from graspxl_jax.evaluate.protocol import Trial, evaluate, plan_trials, rollout
 
 __all__ = [
     "ERROR_KEYS",
+    "OUTCOMES",
+    "RECORD_KEYS",
     "STEP_KEYS",
     "Controller",
     "ObjectiveSpec",
@@ -30,9 +36,11 @@ __all__ = [
     "evaluate",
     "final_metrics",
     "find_checkpoint",
+    "format_outcomes",
     "format_table",
     "group_stats",
     "load_policy",
+    "outcomes",
     "parse_entries",
     "pd_controller",
     "plan_trials",

@@ -160,6 +160,7 @@ def run(args) -> dict:
     result = dict(protocol=protocol, skipped_objects=dropped, **result)
     print(metrics.format_table(result, "all"))
     print(metrics.format_table(result, "successful"))
+    print(metrics.format_outcomes(result))
     for name, suc, mid, head, rot in PAPER:
         print(f"{name} (MANO): {suc:.1f} %, {mid:.2f} cm, {head:.3f} rad, {rot:.3f} rad")
     if args.json:

@@ -3,7 +3,7 @@
 A rollout records, for each of the env's `STEP_KEYS`, an array ``(T, N)``: T control steps of
 N trials. `final_metrics` reduces it to one value per trial (the last step; a trial that was
 ever unstable fails and has no errors), `summarize` to means per object and overall, over all
-trials and over the successful ones.
+trials and over the successful ones; `outcomes` says where each trial failed.
 """
 
 from __future__ import annotations
@@ -22,7 +22,53 @@ ERROR_KEYS = (
 """Per-trial values averaged over all trials and over the successful ones."""
 
 STEP_KEYS = ("success", "lift", "unstable", *ERROR_KEYS)
-"""The env's ``state.metrics`` keys a rollout records at every step."""
+"""The env's ``state.metrics`` keys `final_metrics` reduces."""
+
+RECORD_KEYS = (*STEP_KEYS, "n_contacts")
+"""The env's ``state.metrics`` keys a rollout records at every step (`outcomes` needs the
+hand-object contact count)."""
+
+OUTCOMES = ("success", "unstable", "not_held", "dropped", "not_lifted", "off_target")
+"""Where a trial ended (`outcomes`): a success; physics blew up; no hand contact at the end of
+the hold (never grasped, or lost before the lift); held then, no contact at the end (lost in
+the lift); still held at the end but lifted no more than the success height; held and lifted
+with the midpoint too far from the target."""
+
+
+def outcomes(steps: Mapping[str, np.ndarray], hold_end: int, success_lift: float) -> np.ndarray:
+    """Each trial's `OUTCOMES` entry, the first that applies in that order.
+
+    Args:
+      steps: ``success``, ``unstable``, ``lift`` and ``n_contacts``, each ``(T, N)``.
+      hold_end: the number of grasp + hold steps (the lift starts after step ``hold_end``).
+      success_lift: the env's ``success_lift`` (m).
+
+    Returns:
+      ``(N,)`` strings.
+    """
+    final = _success_and_unstable(steps)
+    contacts = np.asarray(steps["n_contacts"], np.float64)
+    held_at_lift = contacts[min(hold_end, contacts.shape[0]) - 1] > 0
+    held_at_end = contacts[-1] > 0
+    lifted = np.asarray(steps["lift"], np.float64)[-1] > success_lift
+    out = np.full(contacts.shape[1], "off_target", dtype=object)
+    for name, where in reversed(
+        (
+            ("success", final["success"]),
+            ("unstable", final["unstable"]),
+            ("not_held", ~held_at_lift),
+            ("dropped", ~held_at_end),
+            ("not_lifted", ~lifted),
+        )
+    ):
+        out[where] = name
+    return out
+
+
+def _success_and_unstable(steps: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``success`` and ``unstable`` per trial ``(N,)`` (see `final_metrics`)."""
+    unstable = (np.asarray(steps["unstable"]) > 0).any(axis=0)
+    return {"success": (np.asarray(steps["success"])[-1] > 0) & ~unstable, "unstable": unstable}
 
 
 def final_metrics(steps: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -41,13 +87,10 @@ def final_metrics(steps: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     missing = [k for k in STEP_KEYS if k not in steps]
     if missing:
         raise KeyError(f"recorded metrics lack {missing}")
-    unstable = (np.asarray(steps["unstable"]) > 0).any(axis=0)
+    out = _success_and_unstable(steps)
+    unstable = out["unstable"]
     last = {k: np.asarray(steps[k], np.float64)[-1] for k in STEP_KEYS}
-    out = {
-        "success": (last["success"] > 0) & ~unstable,
-        "unstable": unstable,
-        "lift": np.where(unstable, np.nan, last["lift"]),
-    }
+    out["lift"] = np.where(unstable, np.nan, last["lift"])
     out.update({k: np.where(unstable, np.nan, last[k]) for k in ERROR_KEYS})
     return out
 
@@ -67,10 +110,15 @@ def group_stats(trials: Mapping[str, np.ndarray]) -> dict:
     Returns:
       ``n``, ``n_success``, ``n_unstable``, ``success_rate`` (fraction), ``all`` and
       ``successful``: dicts of the means of `ERROR_KEYS` over all trials and over the
-      successful ones (None where no trial qualifies).
+      successful ones (None where no trial qualifies); with an ``outcome`` entry
+      (`outcomes`), ``outcomes``: the count of each of `OUTCOMES`.
     """
     success = np.asarray(trials["success"], bool)
     n = int(success.size)
+    extra = {}
+    if "outcome" in trials:
+        found = np.asarray(trials["outcome"], object)
+        extra["outcomes"] = {name: int((found == name).sum()) for name in OUTCOMES}
     return {
         "n": n,
         "n_success": int(success.sum()),
@@ -78,6 +126,7 @@ def group_stats(trials: Mapping[str, np.ndarray]) -> dict:
         "success_rate": float(success.mean()) if n else None,
         "all": {k: _mean(np.asarray(trials[k], np.float64)) for k in ERROR_KEYS},
         "successful": {k: _mean(np.asarray(trials[k], np.float64)[success]) for k in ERROR_KEYS},
+        **extra,
     }
 
 
@@ -143,3 +192,11 @@ def format_table(summary: dict, which: str = "all", name_width: int = 32) -> str
         cells = [label.ljust(name_width), f"{stats['n']:5d}", *_cells(stats, which)]
         lines.append("  ".join(cells))
     return "\n".join(lines)
+
+
+def format_outcomes(summary: dict) -> str:
+    """One line: how many trials ended in each of `OUTCOMES` (empty without outcomes)."""
+    counts = summary["overall"].get("outcomes")
+    if not counts:
+        return ""
+    return "outcomes: " + ", ".join(f"{k} {v}" for k, v in counts.items())

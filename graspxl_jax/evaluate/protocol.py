@@ -4,7 +4,7 @@ Every trial (object x objective) is one world of a `WorldBatch`; all trials run 
 batches as ``max_worlds`` allows. An episode is ``grasp_steps + hold_steps + lift_steps``
 control steps (100 + 30 + 50 in evaluation, phase ``free``) from the env's start pose for the
 objective; the controller (a policy or the PD baseline) acts on the batched state. The
-rollout keeps only the metrics of `metrics.STEP_KEYS` per step.
+rollout keeps only the metrics of `metrics.RECORD_KEYS` per step.
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ def rollout(
     seed: int = 0,
     bar: tqdm | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run one batch of episodes and record `metrics.STEP_KEYS` at every step.
+    """Run one batch of episodes and record `metrics.RECORD_KEYS` at every step.
 
     Args:
       env: the batch (N worlds); controller: batched state -> ``(N, U)`` actions.
@@ -167,14 +167,14 @@ def rollout(
       bar: a progress bar advanced by the control steps done.
 
     Returns:
-      Each key of `metrics.STEP_KEYS` as ``(T, N)`` NumPy.
+      Each key of `metrics.RECORD_KEYS` as ``(T, N)`` NumPy.
     """
     chunk = _chunk_length(n_steps)
 
     def advance(state):
         def body(s, _):
             s = env.step(s, controller(s))
-            return s, {k: s.metrics[k] for k in metrics.STEP_KEYS}
+            return s, {k: s.metrics[k] for k in metrics.RECORD_KEYS}
 
         return jax.lax.scan(body, state, None, length=chunk)
 
@@ -186,7 +186,7 @@ def rollout(
         parts.append(jax.tree.map(np.asarray, m))
         if bar is not None:
             bar.update(chunk)
-    return {k: np.concatenate([p[k] for p in parts]) for k in metrics.STEP_KEYS}
+    return {k: np.concatenate([p[k] for p in parts]) for k in metrics.RECORD_KEYS}
 
 
 def evaluate(
@@ -258,15 +258,18 @@ def evaluate(
                 entry["graspable"] = t.spec.graspable
             entries.append(entry)
     bar.close()
-    recorded = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.STEP_KEYS}
+    recorded = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.RECORD_KEYS}
     final = metrics.final_metrics(recorded)
+    hold_end = int(cfg.grasp_steps + cfg.hold_steps)
+    outcome = metrics.outcomes(recorded, hold_end, float(cfg.success_lift))
     trial_object = np.array([t.object for t in trials])
-    summary = metrics.summarize(final, trial_object, [s for s, _ in objects])
+    summary = metrics.summarize(dict(final, outcome=outcome), trial_object, [s for s, _ in objects])
     per_trial = [
         dict(
             object=objects[t.object][0],
             trial=t.index,
             **{k: _json_number(final[k][i]) for k in final},
+            outcome=str(outcome[i]),
         )
         for i, t in enumerate(trials)
     ]

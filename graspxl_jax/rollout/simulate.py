@@ -25,12 +25,12 @@ from tqdm import tqdm
 from graspxl_jax.env import WorldBatch, compute_features, static_maps
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.evaluate.baseline import Controller
-from graspxl_jax.evaluate.metrics import STEP_KEYS
+from graspxl_jax.evaluate.metrics import RECORD_KEYS
 
 MAX_CHUNK = 30
 """Most control steps per jitted call (one compiled chunk length per episode length)."""
 
-FRAME_METRICS = (*STEP_KEYS, "n_contacts")
+FRAME_METRICS = RECORD_KEYS
 """Env metrics kept in every frame."""
 
 

@@ -18,7 +18,7 @@ STEPS = 150
 def test_a_constant_wrist_action_offsets_where_the_midpoint_settles():
     """Two worlds with one objective whose target is 10 cm back from the object along the
     heading (the hand meets nothing): zero actions settle on the target, a full backward
-    action on the slides settles 5 mm short of it."""
+    action on the slides (hand frame: -x, against the palm normal) settles 5 mm short of it."""
     cfg = default_config("fixed")
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
@@ -26,11 +26,10 @@ def test_a_constant_wrist_action_offsets_where_the_midpoint_settles():
     key = jax.random.split(jax.random.PRNGKey(0), 2)[1]
     keys = jnp.stack([key, key])
     objective = jax.jit(env.reset)(keys).info["objective"]
-    heading = objective.heading[0]
     free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
     state = jax.jit(env.reset_to)(keys, free_air)
     slides = np.asarray(scene.index.wrist_actuator_ids[:3])
-    actions = jnp.zeros((2, env.action_size)).at[1, slides].set(-heading)
+    actions = jnp.zeros((2, env.action_size)).at[1, slides[0]].set(-1.0)
 
     def body(s, _):
         s = env.step(s, actions)

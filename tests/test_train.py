@@ -94,6 +94,26 @@ def test_networks_clip_normalised_observations():
     assert not np.allclose(out[0.0][0], out[0.0][1])
 
 
+def test_the_first_policy_acts_near_zero_with_a_small_output_scale():
+    """``policy_output_scale`` 0.01: the untrained policy's mean actions are ~0 (the env's
+    guidance alone) and its std softplus(0) + 0.001 everywhere; Brax's own init (1.0) gives
+    random means of order 0.1-1 that the finger residual would accumulate."""
+    obs = jax.random.normal(jax.random.PRNGKey(1), (64, 20))
+    spread = {}
+    for scale in (0.01, 1.0):
+        net_cfg = train_config("mano").network
+        net_cfg.policy_output_scale = scale
+        normalizer, policy, _ = ckpt.params_template(net_cfg, 20, 6)
+        net = ckpt.network_factory(net_cfg)(
+            20, 6, preprocess_observations_fn=running_statistics.normalize
+        )
+        logits = np.asarray(net.policy_network.apply(normalizer, policy, obs))
+        mean, raw_std = logits[:, :6], logits[:, 6:]
+        spread[scale] = np.abs(mean).max(), np.abs(raw_std).max()
+    assert max(spread[0.01]) < 0.03
+    assert spread[1.0][0] > 0.3
+
+
 def test_plan_rounds_up_and_keeps_both_phases():
     cfg = _small(train_config("mano"), total=100, chunk=50)  # chunk -> 64, total -> 128
     assert [(c.phase, c.steps) for c in plan_chunks(cfg)] == [("fixed", 64), ("free", 64)]
@@ -264,14 +284,18 @@ def test_runs_made_before_a_config_key_existed_resume():
     # Keys whose default changed behaviour read back at the old behaviour's value.
     legacy = copy.deepcopy(older)
     del legacy["config"]["network"]["obs_clip"]
+    del legacy["config"]["network"]["policy_output_scale"]
     for scales in legacy["config"]["reward"].values():
         del scales["object_spin"]
     del legacy["config"]["env"]["impratio"]
     del legacy["config"]["env"]["finger_guidance"]
+    del legacy["config"]["env"]["wrist_action_frame"]
     back = config_from_dict(legacy["config"])
     assert back.network.obs_clip == 0.0
+    assert back.network.policy_output_scale == 1.0 != cfg.network.policy_output_scale
     assert back.env.impratio == 1.0 != cfg.env.impratio
     assert not back.env.finger_guidance and cfg.env.finger_guidance
+    assert back.env.wrist_action_frame == "world" != cfg.env.wrist_action_frame
     assert back.reward.free.object_spin == back.reward.free.object_velocity == -1.5
     assert any("obs_clip" in d for d in resume_diffs(legacy, identity))
     newer = copy.deepcopy(identity)

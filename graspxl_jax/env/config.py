@@ -69,6 +69,9 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.lift_steps = 0  # after hold, the target rises (phase `free` only; evaluation: 50)
     cfg.lift_height = 0.2  # m, midpoint target rise over the lift steps
     cfg.action_std_wrist = 0.005  # wrist PD-target offset per unit action, this step only (m, rad)
+    # Frame of the wrist slides' residual: "hand" (x along the palm normal, as the observation's
+    # vectors) or "world" (the slides' own axes; runs made before the ninth session).
+    cfg.wrist_action_frame = "hand"
     cfg.action_std_finger = 0.015  # rad, finger PD-target change per unit action (accumulates)
     cfg.guidance = True  # objective-driven wrist guidance (ablation: False)
     cfg.guidance_pos_step = 0.05  # m, max guidance bias per control step (~1 m/s far away)

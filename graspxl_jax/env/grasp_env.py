@@ -128,6 +128,9 @@ class GraspEnv(Env):
         self._scene = scene
         self._index = scene.index
         self._cfg = config if config is not None else default_config()
+        frame = self._cfg.wrist_action_frame
+        if frame not in ("hand", "world"):
+            raise ValueError(f"wrist_action_frame must be 'hand' or 'world', got {frame!r}")
         self._mjx_model = scene.mjx_model
         self._object = obj
         m = scene.mj_model
@@ -236,10 +239,14 @@ class GraspEnv(Env):
         finger = jnp.clip(ref + residual + fa * cfg.action_std_finger, lo, hi)
 
         # Wrist: current joints + guidance + this step's residual (not accumulated: a constant
-        # action offsets the settled midpoint by action x std; the original's scheme). Without
+        # action offsets the settled midpoint by action x std; the original's scheme), its
+        # translation in the hand frame (`wrist_action_frame`) or the slides' own. Without
         # guidance (ablation) the lift still raises the target, by its per-step increment.
         wrist_q = data.qpos[np.asarray(idx.wrist_qpos_adr)]
-        wrist = wrist_q + a[self._wrist_act] * cfg.action_std_wrist
+        residual = a[self._wrist_act] * cfg.action_std_wrist
+        if cfg.wrist_action_frame == "hand":  # the frame of the observation's vectors
+            residual = residual.at[:3].set(data.xmat[self._maps.wrist_body] @ residual[:3])
+        wrist = wrist_q + residual
         if cfg.guidance:
             wrist = wrist + self._guidance(data, mid, goal)
         else:

@@ -94,7 +94,10 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
         closing = (near | (state.info["t"] >= latest))[:, None]
         target = state.info["targets"][:, fingers]  # (N, A)
         finger = jnp.clip((closed - target) / std, -1.0, 1.0) * moving * closing
-        push = baseline.press * state.info["objective"].heading
+        heading = state.info["objective"].heading  # (N, 3)
+        if cfg.wrist_action_frame == "hand":  # the palm normal is the hand frame's x
+            heading = jnp.zeros_like(heading).at[:, 0].set(1.0)
+        push = baseline.press * heading
         wrist = jnp.clip(push / std_wrist, -1.0, 1.0)
         action = jnp.zeros((target.shape[0], nu)).at[:, fingers].set(finger)
         return action.at[:, slides].set(wrist)

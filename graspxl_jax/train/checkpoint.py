@@ -15,6 +15,7 @@ killed run never leaves a partial checkpoint there.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import os
@@ -78,23 +79,40 @@ def read_json(path: pathlib.Path) -> dict:
 
 def network_factory(network_cfg):
     """Brax's `make_ppo_networks` with our sizes and activation (checkpoint-friendly), the
-    normalised observations clipped to ``+-network_cfg.obs_clip`` (none when 0)."""
+    normalised observations clipped to ``+-network_cfg.obs_clip`` (none when 0), and the
+    policy's output layer initialised ``network_cfg.policy_output_scale`` times Brax's."""
     sizes = dict(
         policy_hidden_layer_sizes=tuple(network_cfg.policy_hidden_layer_sizes),
         value_hidden_layer_sizes=tuple(network_cfg.value_hidden_layer_sizes),
         activation=brax_networks.ACTIVATION[network_cfg.activation],
     )
     clip = float(network_cfg.obs_clip)
+    scale = float(network_cfg.policy_output_scale)
 
     def make(observation_size, action_size, preprocess_observations_fn=no_preprocess, **kw):
         pre = preprocess_observations_fn
         if clip > 0:
             pre = functools.partial(_clipped, pre=preprocess_observations_fn, clip=clip)
-        return ppo_networks.make_ppo_networks(
+        nets = ppo_networks.make_ppo_networks(
             observation_size, action_size, preprocess_observations_fn=pre, **sizes, **kw
         )
+        if scale == 1.0:
+            return nets
+        policy = nets.policy_network
+        init = functools.partial(_scaled_output_init, init=policy.init, scale=scale)
+        return nets.replace(policy_network=dataclasses.replace(policy, init=init))
 
     return make
+
+
+def _scaled_output_init(key, *, init, scale: float):
+    """Brax's policy init with the last layer's kernel and bias times ``scale``: near 0 the
+    initial policy's mean actions are ~0 (the env's guidance alone) and its std softplus(0)."""
+    params = init(key)
+    inner = params["params"]
+    last = sorted(inner, key=lambda name: int(name.rsplit("_", 1)[-1]))[-1]
+    scaled = jax.tree.map(lambda x: x * scale, inner[last])
+    return {**params, "params": {**inner, last: scaled}}
 
 
 def _clipped(obs, params, *, pre, clip: float):

@@ -75,6 +75,11 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     # (10): features constant in phase `fixed` (object velocity, lift progress) have a tiny
     # running std, which would blow up their first nonzero values in phase `free`.
     cfg.network.obs_clip = 10.0
+    # The policy's output layer starts at this times Brax's init: near 0 the first policy acts
+    # ~0 (the env's wrist and finger guidance: the PD baseline's grasp) with std softplus(0),
+    # instead of random state-dependent means of ~0.6 that, accumulated by the finger residual,
+    # would undo the closing (1.0: Brax's init, the runs before the ninth session).
+    cfg.network.policy_output_scale = 0.01
 
     env = default_config("fixed").to_dict()
     del env["phase"], env["reward"]

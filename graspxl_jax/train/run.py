@@ -341,9 +341,10 @@ def config_from_dict(data: dict):
 
 def _with_legacy_values(stored: dict) -> dict:
     """Keys added with a default that changed behaviour, at the value that keeps it for runs
-    made before them: no observation clip, Brax's policy init, the spin penalty that ``object_velocity`` then
-    included (their episodes had no lift, so its linear part is unchanged), MuJoCo's
-    default contact ``impratio`` of 1, no finger guidance and world-frame wrist residuals."""
+    made before them: no observation clip, Brax's policy init, the spin penalty that
+    ``object_velocity`` then included (their episodes had no lift, so its linear part is
+    unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance and
+    world-frame wrist residuals."""
     if "network" in stored:
         stored["network"].setdefault("obs_clip", 0.0)
         stored["network"].setdefault("policy_output_scale", 1.0)

@@ -100,6 +100,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     # MuJoCo's default: the box then lies perfectly still (at 10 MJX kicks it up ~0.2 mm every
     # ~9 steps, which this exact cost check would see).
     cfg.impratio = 1.0
+    cfg.finger_guidance = False  # the tiny hand's midpoint (its fingertips) moves as it closes
     env = make_batched_env(scene, [box_asset()], 1, cfg)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
     objective = jax.jit(env.reset)(keys).info["objective"]
@@ -118,8 +119,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     np.testing.assert_allclose(obj_vel[45:60], scale * rate**2, rtol=1e-3)  # box at rest
     assert abs(obj_vel[-1]) < 1e-6  # the target stopped at 20 cm up
     assert err[35:].max() < 6.0 and err[-1] < 0.5, err  # the hand follows the target up
-    progress = np.asarray(obs)[[39, 49, 59, 69], 0, -2]  # the last input: the closing flag
-    np.testing.assert_allclose(progress, [0, 0.5, 1, 1], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(obs)[[39, 49, 59, 69], 0, -1], [0, 0.5, 1, 1], atol=1e-6)
     mid = lambda s: s.pipeline_state.site_xpos[0, np.asarray(scene.index.midpoint_site_ids)]  # noqa: E731
     rise = float(mid(last).mean(0)[2] - (free_air.midpoint[0, 2]))
     assert abs(rise - cfg.lift_height) < 0.02

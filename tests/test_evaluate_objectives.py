@@ -223,16 +223,17 @@ def test_pd_controller_closes_near_the_target_or_late():
     import types
 
     from graspxl_jax.env import default_config
-    from graspxl_jax.evaluate.baseline import pd_controller
+    from graspxl_jax.evaluate.baseline import pd_controller, pd_env_config
     from graspxl_jax.scene.build import SceneConfig, build_scene
     from graspxl_jax.train.run import resolve_hand
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     cfg = default_config("free")
-    controller = pd_controller(
-        scene, cfg, PDBaseline(press=0.002, close_distance=0.03, close_latest=0.8)
-    )
+    baseline = PDBaseline(press=0.002, close_distance=0.03, close_latest=0.8)
+    with pytest.raises(ValueError, match="finger_guidance"):
+        pd_controller(scene, cfg, baseline)  # the env's own closing is on by default
+    controller = pd_controller(scene, pd_env_config(cfg), baseline)
     fingers = list(scene.index.finger_actuator_ids)
     closed = -0.2 + 0.8 * 1.8  # the tiny hand's range is [-0.2, 1.6]
     targets = np.zeros((4, scene.mj_model.nu), np.float32)
@@ -249,8 +250,11 @@ def test_pd_controller_closes_near_the_target_or_late():
     action = np.asarray(controller(state))
     np.testing.assert_allclose(action[:, fingers], [[0, 0], [1, 1], [1, 1], [0.3, 0.3]], atol=1e-4)
     slides = list(scene.index.wrist_actuator_ids[:3])
-    # 2 mm along the heading, as a fraction of the 5 mm a full action offsets the target
-    want = 0.4 * heading
-    np.testing.assert_allclose(action[:, slides], want, atol=1e-4)
+    # 2 mm along the palm normal (the hand frame's x), as a fraction of the 5 mm a full action
+    # offsets the target; with world-frame wrist residuals, along the target heading.
+    np.testing.assert_allclose(action[:, slides], [[0.4, 0, 0]] * 4, atol=1e-4)
+    cfg.wrist_action_frame = "world"
+    action = np.asarray(pd_controller(scene, cfg, baseline)(state))
+    np.testing.assert_allclose(action[:, slides], 0.4 * heading, atol=1e-4)
     hinges = list(scene.index.wrist_actuator_ids[3:])
     assert np.all(action[:, hinges] == 0)

@@ -5,7 +5,13 @@ docs/evaluation.md.
 same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> action``.
 """
 
-from graspxl_jax.evaluate.baseline import Controller, PDBaseline, closed_pose, pd_controller
+from graspxl_jax.evaluate.baseline import (
+    Controller,
+    PDBaseline,
+    closed_pose,
+    pd_controller,
+    pd_env_config,
+)
 from graspxl_jax.evaluate.metrics import (
     ERROR_KEYS,
     OUTCOMES,
@@ -43,6 +49,7 @@ __all__ = [
     "outcomes",
     "parse_entries",
     "pd_controller",
+    "pd_env_config",
     "plan_trials",
     "policy_controller",
     "read_objectives",

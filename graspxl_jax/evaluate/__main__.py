@@ -70,7 +70,7 @@ def _controller_setup(args):
 
     from graspxl_jax.env import default_config
     from graspxl_jax.errors import CheckpointError
-    from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller
+    from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller, pd_env_config
     from graspxl_jax.evaluate.policy import load_policy, policy_controller
     from graspxl_jax.train.run import resolve_hand
 
@@ -85,7 +85,7 @@ def _controller_setup(args):
                 return lambda state: jnp.zeros((state.obs.shape[0], env.action_size))
 
             return resolve_hand(args.hand), cfg, make, dict(baseline="guidance")
-        cfg.finger_guidance = False  # the baseline closes the fingers itself
+        pd_env_config(cfg)
         baseline = PDBaseline()
 
         def make(env):

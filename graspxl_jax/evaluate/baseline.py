@@ -63,6 +63,13 @@ class PDBaseline:
             raise ValueError("press, close_distance and close_latest must be >= 0")
 
 
+def pd_env_config(cfg):
+    """``cfg`` (changed in place and returned) for the PD baseline: the env's finger guidance
+    off, since the baseline closes the fingers itself."""
+    cfg.finger_guidance = False
+    return cfg
+
+
 def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Controller:
     """The PD baseline as a batched ``controller(state) -> action`` for a `WorldBatch`.
 
@@ -73,9 +80,18 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
 
     Args:
       scene: the env's scene (hand actuators and ranges).
-      cfg: the env config (``grasp_steps``, ``action_std_finger``, ``action_std_wrist``).
+      cfg: the env config (``grasp_steps``, ``action_std_finger``, ``action_std_wrist``),
+        with ``finger_guidance`` off (`pd_env_config`).
       baseline: the heuristic's settings.
+
+    Raises:
+      ValueError: the env's finger guidance is on (it would close the fingers twice).
     """
+    if cfg.finger_guidance:
+        raise ValueError(
+            "the PD baseline closes the fingers itself: give it an env config with "
+            "finger_guidance=False (evaluate.baseline.pd_env_config)"
+        )
     idx, m = scene.index, scene.mj_model
     fingers = np.asarray(idx.finger_actuator_ids)
     closed, moving = closed_pose(

@@ -50,7 +50,7 @@ def rollout_bench(
 
     from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
     from graspxl_jax.env import default_config, make_batched_env
-    from graspxl_jax.evaluate.baseline import pd_controller
+    from graspxl_jax.evaluate.baseline import pd_controller, pd_env_config
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
     from graspxl_jax.generate.program import Program, padded_worlds, world_mesh
@@ -58,7 +58,7 @@ def rollout_bench(
     from graspxl_jax.train.run import resolve_hand
 
     hand = resolve_hand(hand_name)
-    cfg = default_config("free")
+    cfg = pd_env_config(default_config("free"))
     cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = steps
     n_steps = sum(steps)
     scene = build_scene(hand, hand.build(), scene_config(pieces, scene_overrides))

@@ -13,7 +13,7 @@ import pathlib
 
 from graspxl_jax.env import WorldBatch, default_config
 from graspxl_jax.errors import CheckpointError
-from graspxl_jax.evaluate.baseline import Controller, PDBaseline, pd_controller
+from graspxl_jax.evaluate.baseline import Controller, PDBaseline, pd_controller, pd_env_config
 from graspxl_jax.evaluate.policy import Policy, load_policy, policy_controller
 
 POLICIES_DIR = pathlib.Path(__file__).resolve().parents[1] / "policies"
@@ -50,13 +50,13 @@ class ControllerChoice:
     warning: str | None = None
 
     def env_config(self):
-        """The env config of a rollout: the policy's env settings (or the defaults), phase
-        ``free``, with `LIFT_STEPS` lift steps."""
+        """The env config of a rollout: the policy's env settings (or the defaults, the PD
+        baseline's: finger guidance off), phase ``free``, with `LIFT_STEPS` lift steps."""
         if self.policy is not None:
             return self.policy.env_config(LIFT_STEPS)
         cfg = default_config("free")
         cfg.lift_steps = LIFT_STEPS
-        return cfg
+        return pd_env_config(cfg)
 
     def make(self, env: WorldBatch) -> Controller:
         """The batched controller for ``env``.

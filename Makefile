@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: setup
-	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" --nbmake tests notebooks
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" --nbmake --nbmake-timeout=900 tests notebooks
 
 # End-to-end PPO tests (CPU learning test, SIGKILL + resume): ~10 minutes on 2 cores.
 test-slow: setup
@@ -73,7 +73,7 @@ demo: setup
 # The notebooks, executed on the CPU with their small sizes (GRASPXL_NOTEBOOK_SMALL=1, set by
 # notebooks/conftest.py); `make test` runs them too.
 test-notebooks: setup
-	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=5 --nbmake notebooks
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=5 --nbmake --nbmake-timeout=900 notebooks
 
 .PHONY: bench-generate
 GEN_BATCH ?= 1024

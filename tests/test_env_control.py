@@ -48,7 +48,7 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     closing starts when the midpoint comes within `close_distance` (before `close_latest`),
     the reference moves `finger_guidance_step` per step and the targets end at the closed
     pose. World 1 opens at full action for the first 10 steps, then acts 0: its targets end
-    that residual (10 x action_std_finger) short of the closed pose. Off, nothing closes."""
+    that residual (10 x action_std_finger) short of the closed pose. (Off: the lift test.)"""
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     cfg = default_config("fixed")
@@ -79,13 +79,6 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     np.testing.assert_allclose(targets[-1, 0], closed, atol=1e-5)
     assert (open_t < closed - 0.5).all()
     np.testing.assert_allclose(targets[-1, 1], closed - 10 * cfg.action_std_finger, atol=1e-5)
-
-    off = default_config("fixed")
-    off.finger_guidance = False
-    env_off = make_batched_env(scene, [box_asset()], 2, off)
-    _, targets_off, _ = (np.asarray(x) for x in jax.jit(lambda: run(env_off))())
-    np.testing.assert_allclose(targets_off[-1, 0], targets_off[0, 0], atol=1e-6)
-    assert env_off.observation_size == env.observation_size - 1
 
 
 def test_the_lift_raises_the_target_in_phase_free_only():
@@ -123,6 +116,12 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     mid = lambda s: s.pipeline_state.site_xpos[0, np.asarray(scene.index.midpoint_site_ids)]  # noqa: E731
     rise = float(mid(last).mean(0)[2] - (free_air.midpoint[0, 2]))
     assert abs(rise - cfg.lift_height) < 0.02
+    # Without finger guidance the fingers never close, and the closing flag is not observed.
+    fingers = np.asarray(scene.index.finger_actuator_ids)
+    np.testing.assert_array_equal(
+        last.info["targets"][:, fingers], state.info["targets"][:, fingers]
+    )
+    assert env.observation_size == make_batched_env(scene, [box_asset()], 1).observation_size - 1
 
     fixed = make_batched_env(scene, [box_asset()], 1, default_config("fixed"))
     assert float(fixed.env._lift(jnp.int32(1000))) == 0.0

@@ -52,7 +52,6 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     cfg = default_config("fixed")
-    cfg.finger_guidance_step = 0.03  # the tiny hand then closes within the grasp steps
     env = make_batched_env(scene, [box_asset()], 2, cfg)
     keys = jnp.stack([jax.random.split(jax.random.PRNGKey(0), 2)[1]] * 2)
     objective = jax.jit(env.reset)(keys).info["objective"]

@@ -82,9 +82,7 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     # the finger PD targets are that reference plus the policy's accumulated residual. A policy
     # acting 0 is then the PD baseline's grasp; off (False): the residual alone, as the paper.
     cfg.finger_guidance = True
-    # rad per control step: the PD baseline's speed (its full finger action). With the
-    # baseline's 5 mm press, validation x 5: 33.3 % at 0.03; the baseline itself, 36.7 %.
-    cfg.finger_guidance_step = 0.015
+    cfg.finger_guidance_step = 0.03  # rad per control step
     cfg.closure = 0.8
     cfg.close_distance = 0.03  # m
     cfg.close_latest = 0.8  # fraction of grasp_steps

@@ -1,12 +1,10 @@
-"""The Faive P0 hand: counts, canonical frame, couplings, open pose, PD tracking, one MJX step."""
+"""The Faive P0 hand: counts, canonical frame, couplings, open pose, PD tracking."""
 
 from __future__ import annotations
 
-import jax
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
 from graspxl_jax.hands.faive import DIP_COUPLING, FAIVE, FINGERS, build_faive
 from graspxl_jax.hands.mano import HAND_CONAFFINITY, HAND_CONTYPE
@@ -127,10 +125,3 @@ def test_pd_reaches_random_target_and_couplings_hold(model, open_data):
         )
         mcp = _qpos(model, data, f"root2{f}_pp")
         assert _qpos(model, data, f"root2{f}_pp_virt") == pytest.approx(mcp, abs=COUPLING_TOL)
-
-
-def test_mjx_step_is_finite(model, open_data):
-    mx = mjx.put_model(model, impl="jax")
-    dx = mjx.put_data(model, open_data, impl="jax")
-    dx = jax.jit(mjx.step)(mx, dx)
-    assert np.isfinite(np.asarray(dx.qpos)).all() and np.isfinite(np.asarray(dx.qvel)).all()

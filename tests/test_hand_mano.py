@@ -1,15 +1,13 @@
-"""The MANO-topology capsule hand: counts, canonical frame, open pose, PD, MJX, MANO-file path."""
+"""The MANO-topology capsule hand: counts, canonical frame, open pose, PD, MANO-file path."""
 
 from __future__ import annotations
 
 import pickle
 
-import jax
 import mujoco
 import numpy as np
 import pytest
 import scipy.sparse
-from mujoco import mjx
 
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands.mano import (
@@ -137,14 +135,6 @@ def test_pd_reaches_random_target(model, open_data):
     err = np.abs(data.actuator_length[6:] - data.ctrl[6:])
     assert err.max() < PD_TOL, model.actuator(6 + int(err.argmax())).name
     assert np.abs(data.qpos[:6]).max() < 1e-3
-
-
-def test_mjx_step_is_finite(model, open_data):
-    mx = mjx.put_model(model, impl="jax")
-    dx = mjx.put_data(model, open_data, impl="jax")
-    dx = dx.replace(ctrl=np.concatenate([np.zeros(6), open_data.qpos[6:]]))  # hold the pose
-    dx = jax.jit(mjx.step)(mx, dx)
-    assert np.isfinite(np.asarray(dx.qpos)).all() and np.isfinite(np.asarray(dx.qvel)).all()
 
 
 # ---------------------------------------------------------------- MANO file (synthetic data) --

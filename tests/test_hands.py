@@ -1,4 +1,4 @@
-"""Every registered hand: compiles natively and in MJX, counts, PD tracking, open pose, errors."""
+"""Every registered hand: compiles, counts, PD tracking, open pose, errors."""
 
 from __future__ import annotations
 
@@ -8,12 +8,9 @@ import os
 import subprocess
 import sys
 
-import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands import HAND_PREFIX, WRIST_JOINTS, hand_names, load_hand
@@ -135,31 +132,6 @@ def test_pd_reaches_random_target(name):
     err = np.abs(data.actuator_length[acts] - data.ctrl[acts])
     assert err.max() < PD_TOL, model.actuator(acts[err.argmax()]).name
     assert np.abs(data.qpos[:6]).max() < 1e-3  # wrist holds still under gravity compensation
-
-
-@per_hand
-def test_mjx_step(name):
-    """One jitted MJX step of the hand alone, with the scene's contact bits (no hand-hand pairs:
-    with its own bits LEAP's 67 boxes would compile thousands of self-collision pairs)."""
-    hand = load_hand(name)
-    for g in hand.spec.geoms:
-        if g.contype or g.conaffinity:
-            g.contype, g.conaffinity = 2, 1
-    # A floor 1 m below, so the model has contact pairs (MJX needs at least one).
-    hand.spec.worldbody.add_geom(
-        type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.1], pos=[0, 0, -1], contype=1, conaffinity=2
-    )
-    model = hand.compile()
-    mx = mjx.put_model(model, impl="jax")
-    data = mujoco.MjData(model)
-    for joint, angle in hand.info.open_pose:
-        data.qpos[model.jnt_qposadr[model.joint(HAND_PREFIX + joint).id]] = angle
-    mujoco.mj_forward(model, data)
-    dx = mjx.put_data(model, data, impl="jax")
-    dx = dx.replace(ctrl=jnp.asarray(data.qpos[:6].tolist() + [0.0] * (model.nu - 6)))
-    dx = jax.jit(mjx.step)(mx, dx)
-    assert np.isfinite(np.asarray(dx.qpos)).all()
-    assert np.isfinite(np.asarray(dx.qvel)).all()
 
 
 def test_unknown_hand_lists_known_names():

@@ -25,7 +25,7 @@ import numpy as np
 
 from graspxl_jax.bench.env import synthetic_assets
 from graspxl_jax.env import WorldBatch
-from graspxl_jax.scene.batch import _unread_static, build_object_batch
+from graspxl_jax.scene.batch import build_object_batch, unread_static_fields
 from graspxl_jax.scene.build import Scene
 
 
@@ -70,7 +70,7 @@ class Layout:
         probes = probe_assets(cfg.n_pieces, cfg.max_hull_vertices)
         b = build_object_batch(scene, probes, np.arange(len(probes)))
         batched = tuple(a is not None for a in leaf_axes(b.model_v, b.in_axes))
-        return cls(batched, _unread_static(b.model_v))
+        return cls(batched, unread_static_fields(b.model_v))
 
     def apply(self, env: WorldBatch) -> WorldBatch:
         """``env`` with this layout where it fits (else unchanged leaves), as a new batch."""

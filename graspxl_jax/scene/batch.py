@@ -23,7 +23,7 @@ from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.scene.build import Scene
 
 
-def _unread_static(m: mjx.Model) -> dict[str, object]:
+def unread_static_fields(m: mjx.Model) -> dict[str, object]:
     """Object-dependent model fields that MJX's jax step never reads, keyed for `tree_replace`.
 
     They are the raw mesh data (``mesh_*``, ``nmesh*``: put_model turns it into
@@ -179,7 +179,7 @@ def build_object_batch(
         )
     scenes = [scene.with_object(a) for a in assets]
     padded = _pad_convex([list(s.mjx_model._impl.mesh_convex) for s in scenes])
-    unread = _unread_static(scenes[0].mjx_model)
+    unread = unread_static_fields(scenes[0].mjx_model)
     models = [
         s.mjx_model.tree_replace({**unread, "_impl.mesh_convex": tuple(p)})
         for s, p in zip(scenes, padded, strict=True)

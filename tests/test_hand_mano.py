@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 
 import mujoco
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 import scipy.sparse
 
+from graspxl_jax.env.grasp_env import closed_pose, grasp_targets
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands.mano import (
     FINGERS,
@@ -20,7 +22,7 @@ from graspxl_jax.hands.mano import (
 )
 from graspxl_jax.hands.mano_pkl import MANO_PARENTS, build_mano_from_pkl
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS, mount_on_wrist
-from graspxl_jax.scene.build import SceneConfig
+from graspxl_jax.scene.build import SceneConfig, build_scene
 
 pytestmark = pytest.mark.xdist_group("mano")
 
@@ -135,6 +137,38 @@ def test_pd_reaches_random_target(model, open_data):
     err = np.abs(data.actuator_length[6:] - data.ctrl[6:])
     assert err.max() < PD_TOL, model.actuator(6 + int(err.argmax())).name
     assert np.abs(data.qpos[:6]).max() < 1e-3
+
+
+def test_grasp_pose_opposes_the_thumb():
+    """The env's closed targets bring the thumb tip onto the index and middle fingertips
+    (within 2.5 cm of their mean; over 7 cm away in the open pose), where the range rule alone
+    leaves it over 5 cm away, closing toward the wrist. Unlisted joints follow the range rule."""
+    scene = build_scene(MANO, build_mano(), SceneConfig(n_pieces=1))
+    m, acts = scene.mj_model, np.asarray(scene.index.finger_actuator_ids)
+    joints = [m.joint(int(m.actuator_trnid[a, 0])).name[len(HAND_PREFIX) :] for a in acts]
+
+    def tip_gap(targets) -> float:
+        data = mujoco.MjData(m)
+        _set_pose(m, data, list(zip(joints, targets, strict=True)))
+        tip = {n: data.site(HAND_PREFIX + f"{n}_tip").xpos for n in ("thumb", "index", "middle")}
+        return float(np.linalg.norm(tip["thumb"] - 0.5 * (tip["index"] + tip["middle"])))
+
+    closed, moving = grasp_targets(scene, closure=0.8)
+    rule, rule_moving = closed_pose(m.actuator_ctrlrange[acts], 0.8)
+    given = dict(MANO.grasp_pose)
+    for i, name in enumerate(joints):
+        if name in given:
+            assert moving[i] and closed[i] == pytest.approx(given[name])
+        else:
+            assert (closed[i], moving[i]) == (rule[i], rule_moving[i])
+    opened = np.array([dict(MANO.open_pose).get(n, 0.0) for n in joints])
+    assert tip_gap(np.where(moving, closed, opened)) < 0.025  # the held joints stay open
+    assert tip_gap(opened) > 0.07
+    assert tip_gap(np.where(rule_moving, rule, opened)) > 0.05
+
+    bad = dataclasses.replace(MANO, grasp_pose=(("thumb9_flex", 0.1),))
+    with pytest.raises(ValueError, match="thumb9_flex"):
+        grasp_targets(build_scene(bad, build_mano(), SceneConfig(n_pieces=1)), closure=0.8)
 
 
 # ---------------------------------------------------------------- MANO file (synthetic data) --

@@ -67,6 +67,34 @@ def closed_pose(ctrlrange: np.ndarray, closure: float, tolerance: float = 0.2):
     return near + closure * (far - near), moving
 
 
+def grasp_targets(
+    scene: Scene, closure: float, tolerance: float = 0.2
+) -> tuple[np.ndarray, np.ndarray]:
+    """The closed-pose targets of the scene's finger actuators: the hand's ``grasp_pose``
+    for the joints it names, `closed_pose`'s range rule for the others.
+
+    Args:
+      scene: the scene (its hand and model).
+      closure, tolerance: as `closed_pose`.
+
+    Returns:
+      ``(A,)`` closed targets and ``(A,)`` bool (which actuators close), in the order of
+      ``scene.index.finger_actuator_ids``.
+    """
+    m = scene.mj_model
+    acts = np.asarray(scene.index.finger_actuator_ids)
+    closed, moving = closed_pose(m.actuator_ctrlrange[acts], closure, tolerance)
+    given = {HAND_PREFIX + joint: angle for joint, angle in scene.hand.grasp_pose}
+    for i, a in enumerate(acts):
+        name = m.joint(int(m.actuator_trnid[a, 0])).name
+        if name in given:
+            lo, hi = m.actuator_ctrlrange[a]
+            closed[i], moving[i] = np.clip(given.pop(name), lo, hi), True
+    if given:
+        raise ValueError(f"{scene.hand.name}: grasp_pose names no actuated joint {sorted(given)}")
+    return closed, moving
+
+
 def hand_extent(scene: Scene) -> HandExtent:
     """The open hand's colliding geoms as spheres relative to its midpoint (wrist frame =
     hand frame at the open pose), for `objectives.table_clearance`.
@@ -141,7 +169,7 @@ class GraspEnv(Env):
         self._wrist_act = np.asarray(idx.wrist_actuator_ids)
         self._finger_act = np.asarray(idx.finger_actuator_ids)
         self._finger_range = m.actuator_ctrlrange[self._finger_act].astype(np.float32)
-        closed, moving = closed_pose(self._finger_range, self._cfg.closure)
+        closed, moving = grasp_targets(scene, self._cfg.closure)
         self._finger_closed = closed.astype(np.float32)
         self._finger_moving = moving.astype(np.float32)
         self._wrist_range = m.jnt_range[

@@ -5,10 +5,10 @@ docs/evaluation.md.
 same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> action``.
 """
 
+from graspxl_jax.env.grasp_env import closed_pose, grasp_targets
 from graspxl_jax.evaluate.baseline import (
     Controller,
     PDBaseline,
-    closed_pose,
     pd_controller,
     pd_env_config,
 )
@@ -39,6 +39,7 @@ __all__ = [
     "Policy",
     "Trial",
     "closed_pose",
+    "grasp_targets",
     "evaluate",
     "final_metrics",
     "find_checkpoint",

@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import State
 
-from graspxl_jax.env.grasp_env import closed_pose
+from graspxl_jax.env.grasp_env import grasp_targets
 from graspxl_jax.scene.build import Scene
 
 Controller = Callable[[State], jax.Array]
@@ -94,9 +94,7 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
         )
     idx, m = scene.index, scene.mj_model
     fingers = np.asarray(idx.finger_actuator_ids)
-    closed, moving = closed_pose(
-        m.actuator_ctrlrange[fingers], baseline.closure, baseline.symmetric_tolerance
-    )
+    closed, moving = grasp_targets(scene, baseline.closure, baseline.symmetric_tolerance)
     closed = jnp.asarray(closed, jnp.float32)
     moving = jnp.asarray(moving, jnp.float32)
     latest = baseline.close_latest * cfg.grasp_steps

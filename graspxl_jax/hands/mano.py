@@ -134,6 +134,16 @@ OPEN_POSE = (
     ("thumb2_flex", 0.15),
     ("thumb3_flex", 0.15),
 )
+# The thumb's closed grasp: opposition, its tip on the closed index and middle fingertips
+# (found by least squares on the thumb's five flexion/abduction/twist angles). The range rule
+# alone closes the splayed thumb away from the fingers, toward the wrist.
+GRASP_POSE = (
+    ("thumb1_flex", 0.15),
+    ("thumb1_abd", 0.57),
+    ("thumb1_twist", -0.34),
+    ("thumb2_flex", 0.97),
+    ("thumb3_flex", 1.27),
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -331,6 +341,7 @@ MANO = HandSpec(
     fingertips=tuple(f"{f}_tip" for f in TIP_ORDER),
     midpoint_sites=("thumb_tip", "middle_j3"),
     open_pose=OPEN_POSE,
+    grasp_pose=GRASP_POSE,
     wrist_kp_pos=2000.0,
     wrist_kv_pos=100.0,
     wrist_kp_rot=50.0,

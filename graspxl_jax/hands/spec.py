@@ -38,6 +38,10 @@ class HandSpec:
       midpoint_sites: (thumb tip site, middle finger third-joint site); the hand midpoint is
         their mean.
       open_pose: (joint name, angle) pairs of the open initial pose; joints not listed are 0.
+      grasp_pose: (joint name, angle) pairs of the closed grasp the env's finger guidance and
+        the PD baseline close to, for joints the range rule of `env.grasp_env.closed_pose`
+        gets wrong (a thumb's opposition); used as given, whatever ``closure``. Joints not
+        listed follow the range rule.
       wrist_kp_pos, wrist_kv_pos: wrist slide PD gains (N/m, N s/m).
       wrist_kp_rot, wrist_kv_rot: wrist hinge PD gains (N m/rad, N m s/rad).
       wrist_range: translation range of each wrist slide (m), symmetric about 0.
@@ -52,6 +56,7 @@ class HandSpec:
     fingertips: tuple[str, ...]
     midpoint_sites: tuple[str, str]
     open_pose: tuple[tuple[str, float], ...] = ()
+    grasp_pose: tuple[tuple[str, float], ...] = ()
     wrist_kp_pos: float = 2000.0
     wrist_kv_pos: float = 100.0
     wrist_kp_rot: float = 50.0

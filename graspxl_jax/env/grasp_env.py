@@ -71,7 +71,7 @@ def grasp_targets(
     scene: Scene, closure: float, tolerance: float = 0.2
 ) -> tuple[np.ndarray, np.ndarray]:
     """The closed-pose targets of the scene's finger actuators: the hand's ``grasp_pose``
-    for the joints it names, `closed_pose`'s range rule for the others.
+    for the joints it names (joint actuators only), `closed_pose`'s range rule for the others.
 
     Args:
       scene: the scene (its hand and model).
@@ -86,12 +86,16 @@ def grasp_targets(
     closed, moving = closed_pose(m.actuator_ctrlrange[acts], closure, tolerance)
     given = {HAND_PREFIX + joint: angle for joint, angle in scene.hand.grasp_pose}
     for i, a in enumerate(acts):
+        if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:  # e.g. Shadow's tendons
+            continue
         name = m.joint(int(m.actuator_trnid[a, 0])).name
         if name in given:
             lo, hi = m.actuator_ctrlrange[a]
             closed[i], moving[i] = np.clip(given.pop(name), lo, hi), True
     if given:
-        raise ValueError(f"{scene.hand.name}: grasp_pose names no actuated joint {sorted(given)}")
+        raise ValueError(
+            f"{scene.hand.name}: grasp_pose names joints no joint actuator drives: {sorted(given)}"
+        )
     return closed, moving
 
 

@@ -12,10 +12,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from graspxl_jax.env.grasp_env import grasp_targets, open_pose
 from graspxl_jax.errors import HandError
-from graspxl_jax.hands import HAND_PREFIX, WRIST_JOINTS, hand_names, load_hand
+from graspxl_jax.hands import HAND_PREFIX, WRIST_JOINTS, hand_names, hand_spec, load_hand
 from graspxl_jax.hands.__main__ import describe
-from graspxl_jax.scene.build import SceneConfig
+from graspxl_jax.scene.build import SceneConfig, build_scene
 
 # name: (finger DoF, finger actuators)
 EXPECTED = {
@@ -167,3 +168,38 @@ def test_cli_json_lists_five_hands():
     assert [r["name"] for r in rows] == ["mano", "shadow", "allegro", "faive", "leap"]
     for r in rows:
         assert {"name", "finger_dof", "wrist_dof", "n_actuators", "n_links", "source"} <= set(r)
+
+
+@per_hand
+def test_closing_keeps_the_palm(name):
+    """Driven to the env's closed targets (`grasp_targets`), the fingers close (the fingertips
+    end nearer the thumb tip) while the palm keeps its orientation on the wrist: no wrist joint
+    of the hand itself (Shadow's) takes part in a grasp."""
+    spec = hand_spec(name)
+    scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=1))
+    m = scene.mj_model
+    acts = np.asarray(scene.index.finger_actuator_ids)
+    qpos, ctrl, _ = open_pose(scene)
+    closed, moving = grasp_targets(scene, closure=0.8)
+    data = mujoco.MjData(m)
+    data.qpos[:], data.ctrl[:] = qpos, ctrl
+    lift = m.jnt_qposadr[m.joint("wrist_tz").id]  # clear of the table (wrist slides: qpos 0-2)
+    data.qpos[lift] = data.ctrl[scene.index.wrist_actuator_ids[2]] = 0.8
+    mujoco.mj_forward(m, data)
+    palm, tips = (
+        m.body(HAND_PREFIX + spec.links[0]).id,
+        [data.site(HAND_PREFIX + t).id for t in spec.fingertips],
+    )
+
+    def state():
+        p = data.site_xpos[tips]
+        return data.xmat[palm].reshape(3, 3).copy(), np.linalg.norm(p[1:] - p[0], axis=1)
+
+    rot_open, gap_open = state()
+    data.ctrl[acts] = np.where(moving, closed, ctrl[acts])
+    for _ in range(PD_STEPS):
+        mujoco.mj_step(m, data)
+    rot_closed, gap_closed = state()
+    turn = np.arccos(np.clip((np.trace(rot_open.T @ rot_closed) - 1) / 2, -1, 1))
+    assert turn < 0.05, f"{name}: the palm turned {turn:.3f} rad while closing"
+    assert (gap_closed < gap_open).all(), (gap_open, gap_closed)

@@ -6,6 +6,7 @@ finger guidance's reference (closing once the hand arrives) plus the accumulated
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from helpers import box_asset
 
 from graspxl_jax.env import default_config, make_batched_env
@@ -13,64 +14,73 @@ from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train.run import resolve_hand
 
 STEPS = 150
+OPEN_STEPS = 10  # world 2 opens its fingers at full action for these first steps
 
 
-def test_a_constant_wrist_action_offsets_where_the_midpoint_settles():
-    """Two worlds with one objective whose target is 10 cm back from the object along the
-    heading (the hand meets nothing): zero actions settle on the target, a full backward
-    action on the slides (hand frame: -x, against the palm normal) settles 5 mm short of it."""
+@pytest.fixture(scope="module")
+def free_air_run():
+    """One compiled rollout for the first two tests: the tiny hand in phase `fixed`, three
+    worlds with one objective whose target is 10 cm back from the object along the heading
+    (the hand meets nothing). World 0 acts 0; world 1 acts -1 on the wrist slide along the
+    palm normal; world 2 acts -1 on every finger for `OPEN_STEPS` steps, then 0.
+
+    Returns ``(cfg, scene, err, closing, targets, flag)``: per step ``(STEPS, 3)`` midpoint
+    errors (cm), closing flags, ``(STEPS, 3, F)`` finger targets, and the observed closing
+    flag (the last observation).
+    """
     cfg = default_config("fixed")
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    env = make_batched_env(scene, [box_asset()], 2, cfg)
-    key = jax.random.split(jax.random.PRNGKey(0), 2)[1]
-    keys = jnp.stack([key, key])
+    env = make_batched_env(scene, [box_asset()], 3, cfg)
+    keys = jnp.stack([jax.random.split(jax.random.PRNGKey(0), 2)[1]] * 3)
     objective = jax.jit(env.reset)(keys).info["objective"]
     free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
-    state = jax.jit(env.reset_to)(keys, free_air)
     slides = np.asarray(scene.index.wrist_actuator_ids[:3])
-    actions = jnp.zeros((2, env.action_size)).at[1, slides[0]].set(-1.0)
+    fingers = np.asarray(scene.index.finger_actuator_ids)
+    backward = jnp.zeros((3, env.action_size)).at[1, slides[0]].set(-1.0)
+    opening = backward.at[2, fingers].set(-1.0)
 
-    def body(s, _):
-        s = env.step(s, actions)
-        return s, s.metrics["midpoint_error_cm"]
+    def run():
+        def body(s, t):
+            s = env.step(s, jnp.where(t < OPEN_STEPS, opening, backward))
+            info = s.info
+            return s, (s.metrics["midpoint_error_cm"], info["closing"], info["targets"], s.obs)
 
-    _, err = jax.jit(lambda s: jax.lax.scan(body, s, None, length=STEPS))(state)
-    err = np.asarray(err)  # (STEPS, 2)
+        state = env.reset_to(keys, free_air)
+        err, closing, targets, obs = jax.lax.scan(body, state, jnp.arange(STEPS))[1]
+        return err, closing, targets[:, :, fingers], obs[:, :, -1]
+
+    return (cfg, scene, *(np.asarray(x) for x in jax.jit(run)()))
+
+
+@pytest.mark.xdist_group("env-control-free-air")  # the fixture compiles once
+def test_a_constant_wrist_action_offsets_where_the_midpoint_settles(free_air_run):
+    """Zero actions settle on the target, a full backward action on the slides (hand frame:
+    -x, against the palm normal) settles 5 mm short of it."""
+    cfg, _, err, *_ = free_air_run
+    err = err[:, :2]  # (STEPS, 2): worlds 0 and 1
     assert (err[0] > 25.0).all()  # 30 cm back along the heading at the start
     assert err[-1, 0] < 0.3
     assert abs(err[-1, 1] - 100 * cfg.action_std_wrist) < 0.15, err[-5:]
     assert np.ptp(err[-20:], axis=0).max() < 0.05  # settled, not drifting
 
 
-def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual():
-    """Free air 10 cm short of the object, zero wrist actions. World 0 acts 0 on the fingers:
-    closing starts when the midpoint comes within `close_distance` (before `close_latest`),
-    the reference moves `finger_guidance_step` per step and the targets end at the closed
-    pose. World 1 opens at full action for the first 10 steps, then acts 0: its targets end
-    that residual (10 x action_std_finger) short of the closed pose. (Off: the lift test.)"""
-    hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    cfg = default_config("fixed")
-    env = make_batched_env(scene, [box_asset()], 2, cfg)
-    keys = jnp.stack([jax.random.split(jax.random.PRNGKey(0), 2)[1]] * 2)
-    objective = jax.jit(env.reset)(keys).info["objective"]
-    free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
-    fingers = np.asarray(scene.index.finger_actuator_ids)
-    opening = jnp.zeros((2, env.action_size)).at[1, fingers].set(-1.0)
-
-    def run(env):
-        def body(s, t):
-            s = env.step(s, jnp.where(t < 10, opening, 0.0))
-            return s, (s.info["closing"], s.info["targets"][:, fingers], s.obs[:, -1])
-
-        state = env.reset_to(keys, free_air)
-        return jax.lax.scan(body, state, jnp.arange(cfg.grasp_steps))[1]
-
-    closing, targets, flag = (np.asarray(x) for x in jax.jit(lambda: run(env))())
+@pytest.mark.xdist_group("env-control-free-air")
+def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual(
+    free_air_run,
+):
+    """World 0 acts 0 on the fingers: closing starts when the midpoint comes within
+    `close_distance` (before `close_latest`), the reference moves `finger_guidance_step` per
+    step and the targets end at the closed pose. World 2 opens at full action for the first
+    10 steps, then acts 0: its targets end that residual (10 x action_std_finger) short of the
+    closed pose. (Off: the lift test.)"""
+    cfg, scene, _, closing, targets, flag = free_air_run
+    n = cfg.grasp_steps
+    closing, targets, flag = closing[:n], targets[:n], flag[:n]
     start = int(np.argmax(closing[:, 0]))
     assert 0 < start < cfg.close_latest * cfg.grasp_steps  # arrived, then closed
     assert (closing[start:, 0] == 1).all() and (flag == closing).all()
+    fingers = np.asarray(scene.index.finger_actuator_ids)
     lo, hi = scene.mj_model.actuator_ctrlrange[fingers].T
     closed = lo + cfg.closure * (hi - lo)  # the tiny hand's flexion ranges: far end high
     open_t = targets[start - 1, 0]
@@ -78,7 +88,8 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     assert steps.max() <= cfg.finger_guidance_step + 1e-6 and steps.min() >= -1e-6
     np.testing.assert_allclose(targets[-1, 0], closed, atol=1e-5)
     assert (open_t < closed - 0.5).all()
-    np.testing.assert_allclose(targets[-1, 1], closed - 10 * cfg.action_std_finger, atol=1e-5)
+    residual = OPEN_STEPS * cfg.action_std_finger
+    np.testing.assert_allclose(targets[-1, 2], closed - residual, atol=1e-5)
 
 
 def test_the_lift_raises_the_target_in_phase_free_only():

@@ -43,8 +43,8 @@ def free_air_run():
     def run():
         def body(s, t):
             s = env.step(s, jnp.where(t < OPEN_STEPS, opening, backward))
-            info = s.info
-            return s, (s.metrics["midpoint_error_cm"], info["closing"], info["targets"], s.obs)
+            err = s.metrics["midpoint_error_cm"]
+            return s, (err, s.info["closing"], s.info["targets"], s.obs)
 
         state = env.reset_to(keys, free_air)
         err, closing, targets, obs = jax.lax.scan(body, state, jnp.arange(STEPS))[1]

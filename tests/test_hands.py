@@ -186,10 +186,8 @@ def test_closing_keeps_the_palm(name):
     lift = m.jnt_qposadr[m.joint("wrist_tz").id]  # clear of the table (wrist slides: qpos 0-2)
     data.qpos[lift] = data.ctrl[scene.index.wrist_actuator_ids[2]] = 0.8
     mujoco.mj_forward(m, data)
-    palm, tips = (
-        m.body(HAND_PREFIX + spec.links[0]).id,
-        [data.site(HAND_PREFIX + t).id for t in spec.fingertips],
-    )
+    palm = m.body(HAND_PREFIX + spec.links[0]).id
+    tips = [m.site(HAND_PREFIX + t).id for t in spec.fingertips]
 
     def state():
         p = data.site_xpos[tips]

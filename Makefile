@@ -4,6 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 HAND ?= mano
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: setup test test-slow lint format bench-objects
 
@@ -16,7 +17,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	touch $(STAMP)
 
-test: setup
+# Headless GL (EGL, for mujoco.Renderer) and ffmpeg (the MP4 videos), from Debian packages when
+# they are missing: the demo, the rollout tests and the notebooks need them.
+.PHONY: sysdeps
+sysdeps:
+	@if command -v apt-get >/dev/null; then \
+	  pkgs=""; \
+	  ldconfig -p | grep -q libEGL_mesa || pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri libgles2"; \
+	  command -v ffmpeg >/dev/null || pkgs="$$pkgs ffmpeg"; \
+	  if [ -n "$$pkgs" ]; then echo "installing$$pkgs"; $(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq $$pkgs >/dev/null; fi; \
+	elif ! command -v ffmpeg >/dev/null; then echo "warning: no ffmpeg on PATH: videos (and the notebooks) will fail"; fi
+
+test: setup sysdeps
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" --nbmake --nbmake-timeout=900 tests notebooks
 
 # End-to-end PPO tests (CPU learning test, SIGKILL + resume): ~10 minutes on 2 cores.
@@ -55,24 +67,16 @@ OUT ?= rollout_out
 # Seed of the demo's sampled objective: with the PD fallback (no shipped policy yet) seed 6 is
 # one where it lifts the mug (20 cm; seed 0 lifts nothing). Set it back to 0 with a policy.
 DEMO_SEED ?= 6
-SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 # The rollout on its defaults (shipped MANO policy, else the PD baseline; procedural:mug-0000;
 # one sampled objective, seed $(DEMO_SEED)): motion, metrics, MP4 + GIF and the GraspXL layout in $(OUT)/.
-# Installs headless GL (EGL) and ffmpeg from Debian packages when they are missing.
-demo: setup
-	@if command -v apt-get >/dev/null; then \
-	  pkgs=""; \
-	  ldconfig -p | grep -q libEGL_mesa || pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri libgles2"; \
-	  command -v ffmpeg >/dev/null || pkgs="$$pkgs ffmpeg"; \
-	  if [ -n "$$pkgs" ]; then $(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq $$pkgs >/dev/null; fi; \
-	fi
+demo: setup sysdeps
 	$(BIN)/python -m graspxl_jax.rollout --seed $(DEMO_SEED) --out $(OUT)
 	@echo "the video is $(OUT)/video.mp4 (and $(OUT)/video.gif)"
 
 # The notebooks, executed on the CPU with their small sizes (GRASPXL_NOTEBOOK_SMALL=1, set by
 # notebooks/conftest.py); `make test` runs them too.
-test-notebooks: setup
+test-notebooks: setup sysdeps
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=5 --nbmake --nbmake-timeout=900 notebooks
 
 .PHONY: bench-generate

@@ -94,6 +94,23 @@ def test_metrics_video_and_cli_output(run, capsys):
     assert set(scene.geometry) == {"hand", "object"}
 
 
+def test_video_of_a_world_that_blew_up(motion, simulator):
+    """A world whose last frames are NaN (a physics blow-up) still frames its object and shows
+    its last valid state, instead of failing on a zero quaternion."""
+    broken = {k: np.array(v, copy=True) for k, v in motion.items() if isinstance(v, np.ndarray)}
+    for key in ("qpos", "object_quat", "object_pos", "link_pos"):
+        broken[key][0, -3:] = np.nan
+    held = video.held_after_blowup(broken["qpos"][0])
+    np.testing.assert_array_equal(held[-3:], np.repeat(broken["qpos"][0, -4:-3], 3, axis=0))
+    np.testing.assert_array_equal(held[:-3], motion["qpos"][0, :-3])
+    cam = video.motion_camera(broken, 0)
+    assert np.isfinite(cam.lookat).all() and np.isfinite(cam.distance)
+    frames = video.render_motion(
+        simulator.env.unwrapped.scene.mj_model, broken, width=64, height=48, stride=4
+    )
+    assert frames.shape[1:] == (48, 128, 3) and frames[-1].any()
+
+
 def test_graspxl_layout(run, motion, simulator):
     out = run[0] / "graspxl"
     layout = json.loads((out / "layout.json").read_text())

@@ -23,16 +23,34 @@ FPS = 50
 
 def motion_camera(motion: dict, w: int) -> mujoco.MjvCamera:
     """A fixed camera framing world ``w``'s object and hand: every link from a third of the
-    motion on (the approach starts 30 cm away; framing all of it leaves the grasp small)."""
+    motion on (the approach starts 30 cm away; framing all of it leaves the grasp small), and
+    the object at its first and last valid frame (a world that blew up ends in NaN)."""
     links = motion["link_pos"][w][len(motion["link_pos"][w]) // 3 :].reshape(-1, 3)
     pts = motion["object_points"]
+    quat, pos = motion["object_quat"][w], motion["object_pos"][w]
+    valid = np.flatnonzero(
+        np.isfinite(quat).all(axis=1)
+        & np.isfinite(pos).all(axis=1)
+        & (np.abs(quat).sum(axis=1) > 0)
+    )
     obj = []
-    for f in (0, -1):
-        r = Rotation.from_quat(motion["object_quat"][w, f][[1, 2, 3, 0]]).as_matrix()
-        obj.append(pts @ r.T + motion["object_pos"][w, f])
+    for f in valid[[0, -1]] if len(valid) else ():
+        r = Rotation.from_quat(quat[f][[1, 2, 3, 0]]).as_matrix()
+        obj.append(pts @ r.T + pos[f])
     points = np.concatenate([links, *obj])
     points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        points = np.zeros((1, 3))
     return framing_camera(points, azimuth=135.0, elevation=-20.0)
+
+
+def held_after_blowup(qpos: np.ndarray) -> np.ndarray:
+    """``qpos`` ``(F, nq)`` with every non-finite frame replaced by the last finite one before
+    it (zeros when there is none): a world that blew up shows its last valid state."""
+    finite = np.isfinite(qpos).all(axis=1)
+    last = np.maximum.accumulate(np.where(finite, np.arange(len(qpos)), -1))
+    out = np.where((last >= 0)[:, None], qpos[np.maximum(last, 0)], 0.0)
+    return out.astype(qpos.dtype)
 
 
 def lit(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -64,7 +82,7 @@ def render_motion(
     rows = int(np.ceil(k / cols))
     tiles = []
     for w in range(k):
-        qpos = np.nan_to_num(motion["qpos"][w][::stride])
+        qpos = held_after_blowup(motion["qpos"][w])[::stride]
         tiles.append(render_frames(model, qpos, width, height, motion_camera(motion, w)))
     blank = np.zeros_like(tiles[0])
     tiles += [blank] * (rows * cols - k)

@@ -18,7 +18,15 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from graspxl_jax.errors import CheckpointError
-from graspxl_jax.rollout import controllers, export, load_motion, replay, simulator_for, video
+from graspxl_jax.rollout import (
+    controllers,
+    export,
+    held_frames,
+    load_motion,
+    replay,
+    simulator_for,
+    video,
+)
 from graspxl_jax.rollout.__main__ import main
 
 pytestmark = pytest.mark.xdist_group("rollout")
@@ -94,21 +102,24 @@ def test_metrics_video_and_cli_output(run, capsys):
     assert set(scene.geometry) == {"hand", "object"}
 
 
-def test_video_of_a_world_that_blew_up(motion, simulator):
-    """A world whose last frames are NaN (a physics blow-up) still frames its object and shows
-    its last valid state, instead of failing on a zero quaternion."""
-    broken = {k: np.array(v, copy=True) for k, v in motion.items() if isinstance(v, np.ndarray)}
-    for key in ("qpos", "object_quat", "object_pos", "link_pos"):
+def test_a_world_that_blew_up_shows_its_last_valid_frame(motion, simulator, tmp_path):
+    """A world whose last frames are NaN (a physics blow-up) holds its last finite frame in the
+    video and the GraspXL layout, instead of failing on a zero quaternion; the others are
+    untouched."""
+    broken = dict(motion, **{k: np.array(v) for k, v in motion.items() if k != "meta"})
+    for key in ("qpos", "wrist_quat", "object_quat", "object_pos", "link_pos", "hand_qpos"):
         broken[key][0, -3:] = np.nan
-    held = video.held_after_blowup(broken["qpos"][0])
-    np.testing.assert_array_equal(held[-3:], np.repeat(broken["qpos"][0, -4:-3], 3, axis=0))
-    np.testing.assert_array_equal(held[:-3], motion["qpos"][0, :-3])
-    cam = video.motion_camera(broken, 0)
-    assert np.isfinite(cam.lookat).all() and np.isfinite(cam.distance)
-    frames = video.render_motion(
-        simulator.env.unwrapped.scene.mj_model, broken, width=64, height=48, stride=4
-    )
+    shown = held_frames(broken)
+    for key in ("qpos", "object_quat", "link_pos", "hand_qpos"):
+        np.testing.assert_array_equal(shown[key][0, -3:], np.repeat(motion[key][0, -4:-3], 3, 0))
+        np.testing.assert_array_equal(shown[key][0, :-3], motion[key][0, :-3])
+        np.testing.assert_array_equal(shown[key][1], motion[key][1])
+    assert held_frames(motion) is motion
+    model, scene = simulator.env.unwrapped.scene.mj_model, simulator.env.unwrapped.scene
+    frames = video.render_motion(model, broken, width=64, height=48, stride=4)
     assert frames.shape[1:] == (48, 128, 3) and frames[-1].any()
+    seq = export.graspxl_sequence(shown, 0, "box", model, scene)
+    assert all(np.isfinite(part[k]).all() for part in seq.values() for k in part)
 
 
 def test_graspxl_layout(run, motion, simulator):

@@ -23,7 +23,13 @@ from graspxl_jax.rollout.generate import (
     resolve_source,
     simulator_for,
 )
-from graspxl_jax.rollout.motion import build_motion, load_motion, metrics_summary, save_motion
+from graspxl_jax.rollout.motion import (
+    build_motion,
+    held_frames,
+    load_motion,
+    metrics_summary,
+    save_motion,
+)
 from graspxl_jax.rollout.objectives import UserObjective, parse_vector, rollout_objectives
 from graspxl_jax.rollout.simulate import Simulator, frame_of, make_simulator
 from graspxl_jax.rollout.video import render_motion, write_gif, write_mp4
@@ -44,6 +50,7 @@ __all__ = [
     "frame_of",
     "generate",
     "graspxl_sequence",
+    "held_frames",
     "load_motion",
     "make_simulator",
     "mano_pose",

@@ -101,11 +101,13 @@ def run(args) -> dict:
         progress=not args.no_progress,
     )
     s = result.summary["summary"]
-    lift = max(w["max_lift_m"] for w in result.summary["worlds"])
+    stable = [w for w in result.summary["worlds"] if not w["unstable"]]
+    lift = max((w["max_lift_m"] for w in stable), default=0.0)
     who = result.summary["controller"]["controller"]
+    blew = f", {s['n_unstable']} blew up (physics)" if s["n_unstable"] else ""
     print(
         f"{inputs.choice.hand} / {result.asset.name}: {s['n_success']} of {s['n']} "
-        f"successful, highest lift {100 * lift:.1f} cm ({who})"
+        f"successful{blew}, highest lift {100 * lift:.1f} cm ({who})"
     )
     for role in ("motion", "metrics", "video", "gif", "frame"):
         if role in result.paths:

@@ -96,6 +96,26 @@ def final_of(motion: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {k[len("final_") :]: v for k, v in motion.items() if k.startswith("final_")}
 
 
+def held_frames(motion: dict) -> dict:
+    """``motion`` with every frame after a world's blow-up (a non-finite ``qpos``) replaced by
+    its last finite frame, in every per-frame array ``(K, F, ...)``: what the video and the
+    exports show, where NaN would stop a renderer or a reader. ``motion.npz`` keeps the raw
+    frames, and ``final_unstable`` marks such worlds. A world with no finite frame is left as
+    it is."""
+    qpos = np.asarray(motion["qpos"])
+    k, f = qpos.shape[:2]
+    finite = np.isfinite(qpos.reshape(k, f, -1)).all(axis=2)
+    if finite.all():
+        return motion
+    last = np.maximum.accumulate(np.where(finite, np.arange(f), -1), axis=1)
+    src = np.where(last >= 0, last, np.arange(f))  # (K, F): the frame each frame shows
+    out = dict(motion)
+    for key, v in motion.items():
+        if isinstance(v, np.ndarray) and v.shape[:2] == (k, f):
+            out[key] = np.take_along_axis(v, src.reshape(k, f, *[1] * (v.ndim - 2)), axis=1)
+    return out
+
+
 def save_motion(path: str | pathlib.Path, motion: dict[str, np.ndarray]) -> pathlib.Path:
     """Write ``motion.npz`` (compressed); returns its path."""
     path = pathlib.Path(path)

@@ -16,6 +16,7 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 
 from graspxl_jax.render import framing_camera, render_frames
+from graspxl_jax.rollout.motion import held_frames
 
 FPS = 50
 """Playback rate of the videos: half speed for the env's 10 ms control steps."""
@@ -44,15 +45,6 @@ def motion_camera(motion: dict, w: int) -> mujoco.MjvCamera:
     return framing_camera(points, azimuth=135.0, elevation=-20.0)
 
 
-def held_after_blowup(qpos: np.ndarray) -> np.ndarray:
-    """``qpos`` ``(F, nq)`` with every non-finite frame replaced by the last finite one before
-    it (zeros when there is none): a world that blew up shows its last valid state."""
-    finite = np.isfinite(qpos).all(axis=1)
-    last = np.maximum.accumulate(np.where(finite, np.arange(len(qpos)), -1))
-    out = np.where((last >= 0)[:, None], qpos[np.maximum(last, 0)], 0.0)
-    return out.astype(qpos.dtype)
-
-
 def lit(model: mujoco.MjModel) -> mujoco.MjModel:
     """A copy of ``model`` with a brighter headlight (the scenes define no lights)."""
     out = copy.deepcopy(model)
@@ -69,7 +61,8 @@ def render_motion(
 
     Args:
       model: a native model of the scene with the motion's object.
-      motion: the motion arrays (``qpos (K, F, nq)``).
+      motion: the motion arrays (``qpos (K, F, nq)``); a world that blew up shows its last
+        finite frame from then on (`held_frames`).
       width, height: size of one world's tile (px).
       stride: render every ``stride``-th frame.
 
@@ -77,12 +70,13 @@ def render_motion(
       ``(F', rows * height, cols * width, 3)`` uint8 with ``cols = ceil(sqrt(K))``.
     """
     model = lit(model)
+    motion = held_frames(motion)
     k = len(motion["qpos"])
     cols = int(np.ceil(np.sqrt(k)))
     rows = int(np.ceil(k / cols))
     tiles = []
     for w in range(k):
-        qpos = held_after_blowup(motion["qpos"][w])[::stride]
+        qpos = np.nan_to_num(motion["qpos"][w][::stride])
         tiles.append(render_frames(model, qpos, width, height, motion_camera(motion, w)))
     blank = np.zeros_like(tiles[0])
     tiles += [blank] * (rows * cols - k)

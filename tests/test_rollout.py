@@ -102,7 +102,7 @@ def test_metrics_video_and_cli_output(run, capsys):
     assert set(scene.geometry) == {"hand", "object"}
 
 
-def test_a_world_that_blew_up_shows_its_last_valid_frame(motion, simulator, tmp_path):
+def test_a_world_that_blew_up_shows_its_last_valid_frame(motion, simulator):
     """A world whose last frames are NaN (a physics blow-up) holds its last finite frame in the
     video and the GraspXL layout, instead of failing on a zero quaternion; the others are
     untouched."""

@@ -24,24 +24,16 @@ FPS = 50
 
 def motion_camera(motion: dict, w: int) -> mujoco.MjvCamera:
     """A fixed camera framing world ``w``'s object and hand: every link from a third of the
-    motion on (the approach starts 30 cm away; framing all of it leaves the grasp small), and
-    the object at its first and last valid frame (a world that blew up ends in NaN)."""
+    motion on (the approach starts 30 cm away; framing all of it leaves the grasp small).
+    ``motion`` must be finite (`held_frames` of a world that blew up)."""
     links = motion["link_pos"][w][len(motion["link_pos"][w]) // 3 :].reshape(-1, 3)
     pts = motion["object_points"]
-    quat, pos = motion["object_quat"][w], motion["object_pos"][w]
-    valid = np.flatnonzero(
-        np.isfinite(quat).all(axis=1)
-        & np.isfinite(pos).all(axis=1)
-        & (np.abs(quat).sum(axis=1) > 0)
-    )
     obj = []
-    for f in valid[[0, -1]] if len(valid) else ():
-        r = Rotation.from_quat(quat[f][[1, 2, 3, 0]]).as_matrix()
-        obj.append(pts @ r.T + pos[f])
+    for f in (0, -1):
+        r = Rotation.from_quat(motion["object_quat"][w, f][[1, 2, 3, 0]]).as_matrix()
+        obj.append(pts @ r.T + motion["object_pos"][w, f])
     points = np.concatenate([links, *obj])
     points = points[np.isfinite(points).all(axis=1)]
-    if not len(points):
-        points = np.zeros((1, 3))
     return framing_camera(points, azimuth=135.0, elevation=-20.0)
 
 

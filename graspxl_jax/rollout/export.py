@@ -24,6 +24,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from graspxl_jax.objects.asset import ObjectAsset
+from graspxl_jax.rollout.motion import held_frames
 from graspxl_jax.scene.build import Scene
 from graspxl_jax.scene.index import hand_body_ids
 
@@ -230,12 +231,13 @@ def export_graspxl(
 
     Files: ``<hand>_<group>/<object_dict>/<name>/<hand>_<k>.npy`` per world k,
     ``object_mesh/<object_dict>/<name>/<name>.obj`` and ``layout.json`` (joint names and
-    conventions).
+    conventions). A world that blew up holds its last finite frame (`held_frames`).
 
     Returns:
       The sequence files.
     """
     out_dir = pathlib.Path(out_dir)
+    motion = held_frames(motion)
     hand = motion["meta"]["hand"].rsplit(":", 1)[-1]
     name = "".join(c if c.isalnum() or c in "-_." else "_" for c in asset.name)
     seq_dir = out_dir / f"{hand}_{group}" / object_dict / name
@@ -280,7 +282,8 @@ def export_meshes(
     """Write the posed hand and object of every ``stride``-th frame of every world.
 
     ``obj``: ``world_<k>/hand_<f>.obj`` and ``world_<k>/object_<f>.obj``; ``glb``:
-    ``world_<k>/frame_<f>.glb`` holding the nodes ``hand`` and ``object``.
+    ``world_<k>/frame_<f>.glb`` holding the nodes ``hand`` and ``object``. A world that blew
+    up holds its last finite frame (`held_frames`).
 
     Returns:
       The files written.
@@ -288,6 +291,7 @@ def export_meshes(
     if fmt not in MESH_FORMATS:
         raise ValueError(f"mesh format must be one of {MESH_FORMATS}, got {fmt!r}")
     out_dir = pathlib.Path(out_dir)
+    motion = held_frames(motion)
     obj = object_mesh(asset)
     paths = []
     for w in range(len(motion["qpos"])):

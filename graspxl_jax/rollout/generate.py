@@ -25,7 +25,7 @@ from graspxl_jax.objects import ObjectAsset, parse_selector, prepare
 from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
 from graspxl_jax.rollout import export, video
 from graspxl_jax.rollout.controllers import ControllerChoice, choose_controller
-from graspxl_jax.rollout.motion import build_motion, held_frames, metrics_summary, save_motion
+from graspxl_jax.rollout.motion import build_motion, metrics_summary, save_motion
 from graspxl_jax.rollout.objectives import UserObjective, rollout_objectives
 from graspxl_jax.rollout.simulate import Simulator, make_simulator
 from graspxl_jax.scene.build import SceneConfig, build_scene
@@ -291,12 +291,13 @@ def generate(
 
             Image.fromarray(mid).save(paths["frame"])
     if out_dir is not None:
-        shown = held_frames(motion)  # exports hold a blown-up world's last finite frame
         if export_graspxl:
             scene = sim.env.unwrapped.scene
-            paths["graspxl"] = export.export_graspxl(out / "graspxl", shown, asset, model, scene)
+            paths["graspxl"] = export.export_graspxl(out / "graspxl", motion, asset, model, scene)
         if mesh_format is not None:
-            paths["meshes"] = export.export_meshes(out / "meshes", shown, asset, model, mesh_format)
+            paths["meshes"] = export.export_meshes(
+                out / "meshes", motion, asset, model, mesh_format
+            )
     summary = metrics_summary(
         motion,
         dict(

@@ -284,9 +284,15 @@ def test_solver_and_bench_overrides(scene):
     assert scene.mj_model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     with pytest.raises(SceneError, match="solver"):
         SceneConfig(solver="pgs")
-    cfg = scene_config(4, ["max_contact_points=32", "cone=elliptic", "ls_iterations=2"])
-    got = (cfg.n_pieces, cfg.max_contact_points, cfg.cone, cfg.ls_iterations)
-    assert got == (4, 32, "elliptic", 2)
+    # Solver iterations: the hand's unless the scene config names them.
+    assert scene.mj_model.opt.iterations == HAND.solver_iterations == 4
+    stiff = dataclasses.replace(HAND, solver_iterations=8)
+    assert build_scene(stiff, stiff.build(), SceneConfig(n_pieces=2)).mj_model.opt.iterations == 8
+    cfg = SceneConfig(n_pieces=2, iterations=3)
+    assert build_scene(stiff, stiff.build(), cfg).mj_model.opt.iterations == 3
+    cfg = scene_config(4, ["max_contact_points=32", "cone=elliptic", "iterations=16"])
+    got = (cfg.n_pieces, cfg.max_contact_points, cfg.cone, cfg.iterations)
+    assert got == (4, 32, "elliptic", 16)
     for bad in (["nope=1"], ["max_contact_points"], ["iterations=four"], ["table_half_size=1"]):
         with pytest.raises(GraspXLError):
             scene_config(4, bad)

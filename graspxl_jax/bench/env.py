@@ -13,6 +13,8 @@ import json
 import os
 import sys
 import time
+import types
+import typing
 from collections.abc import Sequence
 
 import jax
@@ -87,21 +89,21 @@ def synthetic_assets(k: int, n_pieces: int, n_vertices: int = 32, seed: int = 0)
 def scene_config(n_pieces: int, overrides: Sequence[str] = ()) -> SceneConfig:
     """A `SceneConfig` with P = ``n_pieces`` and ``KEY=VALUE`` overrides of its scalar fields.
 
-    Values are converted to the type of the field's default (``max_contact_points=32``,
-    ``cone=elliptic``, ``solver=cg``).
+    Values are converted to the field's type (``max_contact_points=32``, ``cone=elliptic``,
+    ``solver=cg``, ``iterations=8``; an optional field's non-None type).
 
     Raises:
       GraspXLError: an unknown field, a non-scalar one, or a value of the wrong type.
     """
-    fields = {f.name: f for f in dataclasses.fields(SceneConfig)}
+    kinds = typing.get_type_hints(SceneConfig)
     values: dict = {"n_pieces": n_pieces}
     for item in overrides:
         key, sep, raw = item.partition("=")
-        field = fields.get(key)
-        if not sep or field is None:
-            raise GraspXLError(f"--scene {item!r}: expected KEY=VALUE, KEY one of {sorted(fields)}")
-        default = field.default
-        kind = str if default is None else type(default)
+        kind = kinds.get(key)
+        if not sep or kind is None:
+            raise GraspXLError(f"--scene {item!r}: expected KEY=VALUE, KEY one of {sorted(kinds)}")
+        if isinstance(kind, types.UnionType):  # X | None: X
+            kind = next(t for t in typing.get_args(kind) if t is not type(None))
         if kind not in (int, float, str, bool):
             raise GraspXLError(f"--scene {key}: only scalar fields can be set")
         try:

@@ -32,6 +32,8 @@ SHADOW = _menagerie_spec(
     # The hand's own wrist deviation: its lopsided range would close it 0.38 rad (the range
     # rule of env.grasp_env.closed_pose), turning the palm off the heading in every grasp.
     grasp_pose=(("rh_WRJ2", 0.0),),
+    # At 4, 29 of 40 PD trials on knives and scissors blew up; at 8 and 16, none.
+    solver_iterations=8,
     links=(
         "rh_palm",
         *(

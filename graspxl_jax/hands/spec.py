@@ -46,6 +46,10 @@ class HandSpec:
       wrist_kp_rot, wrist_kv_rot: wrist hinge PD gains (N m/rad, N m s/rad).
       wrist_range: translation range of each wrist slide (m), symmetric about 0.
       anatomy: True for the human hand (the anatomy reward applies).
+      solver_iterations: constraint solver iterations of the hand's scenes (where
+        `SceneConfig.iterations` is None). MJX's Newton solver stops there whether it has
+        converged or not; a robot hand squeezing a light or thin object needs more than MANO
+        (docs/evaluation.md, "Blow-ups").
     """
 
     name: str
@@ -63,12 +67,15 @@ class HandSpec:
     wrist_kv_rot: float = 2.0
     wrist_range: float = 2.0
     anatomy: bool = False
+    solver_iterations: int = 4
 
     def __post_init__(self):
         if len(self.midpoint_sites) != 2:
             raise ValueError(f"{self.name}: midpoint_sites needs two site names")
         if not self.links or not self.fingertips:
             raise ValueError(f"{self.name}: links and fingertips must not be empty")
+        if self.solver_iterations < 1:
+            raise ValueError(f"{self.name}: solver_iterations must be >= 1")
 
 
 def mount_on_wrist(bare: mujoco.MjSpec, hand: HandSpec) -> mujoco.MjSpec:

@@ -67,7 +67,8 @@ class SceneConfig:
       object_pos: ``(3,)`` initial position of the object frame (qpos0).
       cone: ``"pyramidal"`` or ``"elliptic"`` friction cone.
       solver: ``"newton"`` or ``"cg"`` (conjugate gradient: no Hessian, no factorization).
-      iterations: constraint solver iterations.
+      iterations: constraint solver iterations; None: the hand's
+        (`HandSpec.solver_iterations`).
       ls_iterations: line-search iterations.
       max_contact_points: MJX cap on contacts per condim group (most penetrating kept); -1: none.
       max_geom_pairs: MJX cap on geom pairs per collision function (nearest kept); -1: none.
@@ -89,7 +90,7 @@ class SceneConfig:
     object_pos: tuple[float, float, float] = (0.0, 0.0, 0.6)
     cone: str = "pyramidal"
     solver: str = "newton"
-    iterations: int = 4
+    iterations: int | None = None
     ls_iterations: int = 8
     max_contact_points: int = 48
     max_geom_pairs: int = -1
@@ -163,7 +164,7 @@ def build_scene(
     opt.timestep = config.timestep
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     opt.cone = _CONES[config.cone]
-    opt.iterations = config.iterations
+    opt.iterations = config.iterations or hand.solver_iterations
     opt.ls_iterations = config.ls_iterations
     opt.solver = _SOLVERS[config.solver]
     for name, value in (

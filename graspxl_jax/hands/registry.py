@@ -50,6 +50,8 @@ ALLEGRO = _menagerie_spec(
     name="allegro",
     source="MuJoCo Menagerie wonik_allegro/right_hand.xml (Wonik Allegro Hand V4)",
     licence="BSD-2-Clause",
+    # At 4, 33 of 40 PD trials on knives and scissors blew up; at 8, none.
+    solver_iterations=8,
     links=(
         "palm",
         *(

@@ -329,4 +329,6 @@ FAIVE = HandSpec(
     fingertips=tuple(f"{f}_tip" for f in TIP_ORDER),
     midpoint_sites=("thumb_tip", "middle_j3"),
     open_pose=OPEN_POSE,
+    # At 4, 10 of 40 PD trials on knives and scissors blew up (13 succeeded); at 8, none (10).
+    solver_iterations=8,
 )

@@ -284,6 +284,8 @@ def test_solver_and_bench_overrides(scene):
     assert scene.mj_model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     with pytest.raises(SceneError, match="solver"):
         SceneConfig(solver="pgs")
+    with pytest.raises(SceneError, match="iterations"):
+        SceneConfig(iterations=0)
     # Solver iterations: the hand's unless the scene config names them.
     assert scene.mj_model.opt.iterations == HAND.solver_iterations == 4
     stiff = dataclasses.replace(HAND, solver_iterations=8)

@@ -107,6 +107,8 @@ class SceneConfig:
             raise SceneError(f"solver must be one of {sorted(_SOLVERS)}, got {self.solver!r}")
         if self.timestep <= 0:
             raise SceneError(f"timestep must be > 0, got {self.timestep}")
+        if self.iterations is not None and self.iterations < 1:
+            raise SceneError(f"iterations must be >= 1 or None, got {self.iterations}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,7 +166,7 @@ def build_scene(
     opt.timestep = config.timestep
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     opt.cone = _CONES[config.cone]
-    opt.iterations = config.iterations or hand.solver_iterations
+    opt.iterations = hand.solver_iterations if config.iterations is None else config.iterations
     opt.ls_iterations = config.ls_iterations
     opt.solver = _SOLVERS[config.solver]
     for name, value in (

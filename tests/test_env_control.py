@@ -55,13 +55,15 @@ def free_air_run():
 
 @pytest.mark.xdist_group("env-control-free-air")  # the fixture compiles once
 def test_a_constant_wrist_action_offsets_where_the_midpoint_settles(free_air_run):
-    """Zero actions settle on the target, a full backward action on the slides (hand frame:
-    -x, against the palm normal) settles 5 mm short of it."""
+    """Zero actions settle `guidance_press` (5 mm) past the target along the palm normal; a
+    full backward action on the slides (hand frame: -x, against the palm normal) offsets that
+    by `action_std_wrist` (5 mm), back onto the target."""
     cfg, _, err, *_ = free_air_run
+    assert cfg.guidance_press == cfg.action_std_wrist == 0.005
     err = err[:, :2]  # (STEPS, 2): worlds 0 and 1
     assert (err[0] > 25.0).all()  # 30 cm back along the heading at the start
-    assert err[-1, 0] < 0.3
-    assert abs(err[-1, 1] - 100 * cfg.action_std_wrist) < 0.15, err[-5:]
+    assert abs(err[-1, 0] - 100 * cfg.guidance_press) < 0.15, err[-5:]
+    assert err[-1, 1] < 0.3, err[-5:]
     assert np.ptp(err[-20:], axis=0).max() < 0.05  # settled, not drifting
 
 
@@ -105,6 +107,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     # ~9 steps, which this exact cost check would see).
     cfg.impratio = 1.0
     cfg.finger_guidance = False  # the tiny hand's midpoint (its fingertips) moves as it closes
+    cfg.guidance_press = 0.0  # settle on the target itself
     env = make_batched_env(scene, [box_asset()], 1, cfg)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
     objective = jax.jit(env.reset)(keys).info["objective"]

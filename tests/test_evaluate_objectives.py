@@ -234,6 +234,9 @@ def test_pd_controller_closes_near_the_target_or_late():
     baseline = PDBaseline(press=0.002, close_distance=0.03, close_latest=0.8)
     with pytest.raises(ValueError, match="finger_guidance"):
         pd_controller(scene, cfg, baseline)  # the env's own closing is on by default
+    cfg.finger_guidance = False
+    with pytest.raises(ValueError, match="guidance_press"):
+        pd_controller(scene, cfg, baseline)  # and so is its press
     controller = pd_controller(scene, pd_env_config(cfg), baseline)
     fingers = list(scene.index.finger_actuator_ids)
     closed = -0.2 + 0.8 * 1.8  # the tiny hand's range is [-0.2, 1.6]

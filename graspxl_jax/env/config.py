@@ -76,6 +76,10 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.guidance = True  # objective-driven wrist guidance (ablation: False)
     cfg.guidance_pos_step = 0.05  # m, max guidance bias per control step (~1 m/s far away)
     cfg.guidance_rot_step = 0.1  # rad
+    # Wrist target this far (m) past the guidance's along the palm normal, as the PD baseline's
+    # `press`: the midpoint settles that much deeper, the palm on the object's surface. The
+    # guidance alone lifts 53.3 % of the MANO validation trials with it, 46.7 % at 0.
+    cfg.guidance_press = 0.005
     # Finger guidance: once the midpoint is within `close_distance` of the target (or from
     # `close_latest` of the grasp steps on), a reference pose moves `finger_guidance_step` per
     # step toward a closed grasp (each flexion joint `closure` of its range from the near end);

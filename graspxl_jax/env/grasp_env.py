@@ -280,7 +280,9 @@ class GraspEnv(Env):
             residual = residual.at[:3].set(data.xmat[self._maps.wrist_body] @ residual[:3])
         wrist = wrist_q + residual
         if cfg.guidance:
+            palm_normal = data.xmat[self._maps.wrist_body][:, 0]  # the hand frame's x
             wrist = wrist + self._guidance(data, mid, goal)
+            wrist = wrist.at[:3].add(cfg.guidance_press * palm_normal)
         else:
             wrist = wrist.at[2].add(lift_step)
         wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])

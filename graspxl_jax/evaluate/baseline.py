@@ -16,8 +16,9 @@ The paper's PD baseline drives the hand's PD controller to a grasp pose found by
   the grasp steps) on in any case.
 
 It runs through the same env and metrics as a policy: ``controller(state) -> action``, with
-the env's own finger guidance off (``finger_guidance=False``; the baseline closes the fingers
-itself). The env's finger guidance is this closing rule, for a policy's residual to start from.
+the env's own finger guidance and press off (``finger_guidance=False``, ``guidance_press=0``;
+the baseline closes the fingers and presses itself). The env's finger guidance and press are
+this closing rule and press, for a policy's residual to start from.
 """
 
 from __future__ import annotations
@@ -65,8 +66,9 @@ class PDBaseline:
 
 def pd_env_config(cfg):
     """``cfg`` (changed in place and returned) for the PD baseline: the env's finger guidance
-    off, since the baseline closes the fingers itself."""
+    and press off, since the baseline closes the fingers and presses itself."""
     cfg.finger_guidance = False
+    cfg.guidance_press = 0.0
     return cfg
 
 
@@ -81,16 +83,22 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
     Args:
       scene: the env's scene (hand actuators and ranges).
       cfg: the env config (``grasp_steps``, ``action_std_finger``, ``action_std_wrist``),
-        with ``finger_guidance`` off (`pd_env_config`).
+        with ``finger_guidance`` and ``guidance_press`` off (`pd_env_config`).
       baseline: the heuristic's settings.
 
     Raises:
-      ValueError: the env's finger guidance is on (it would close the fingers twice).
+      ValueError: the env's finger guidance or press is on (it would close the fingers or
+        press twice).
     """
     if cfg.finger_guidance:
         raise ValueError(
             "the PD baseline closes the fingers itself: give it an env config with "
             "finger_guidance=False (evaluate.baseline.pd_env_config)"
+        )
+    if cfg.guidance_press:
+        raise ValueError(
+            "the PD baseline presses itself: give it an env config with guidance_press=0 "
+            "(evaluate.baseline.pd_env_config)"
         )
     idx, m = scene.index, scene.mj_model
     fingers = np.asarray(idx.finger_actuator_ids)

@@ -343,8 +343,8 @@ def _with_legacy_values(stored: dict) -> dict:
     """Keys added with a default that changed behaviour, at the value that keeps it for runs
     made before them: no observation clip, Brax's policy init, the spin penalty that
     ``object_velocity`` then included (their episodes had no lift, so its linear part is
-    unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance and
-    world-frame wrist residuals."""
+    unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance,
+    world-frame wrist residuals and no guidance press."""
     if "network" in stored:
         stored["network"].setdefault("obs_clip", 0.0)
         stored["network"].setdefault("policy_output_scale", 1.0)
@@ -352,6 +352,7 @@ def _with_legacy_values(stored: dict) -> dict:
         stored["env"].setdefault("impratio", 1.0)
         stored["env"].setdefault("finger_guidance", False)
         stored["env"].setdefault("wrist_action_frame", "world")
+        stored["env"].setdefault("guidance_press", 0.0)
     for scales in stored.get("reward", {}).values():
         if "object_velocity" in scales:
             scales.setdefault("object_spin", scales["object_velocity"])

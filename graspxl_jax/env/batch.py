@@ -27,7 +27,7 @@ from graspxl_jax.scene.build import Scene
 
 SETTLE_SECONDS = (1.0, 8.0)  # the drop settles at least / at most this long (s)
 SETTLE_SPEED = (1e-3, 1e-2)  # at rest: object speed below (m/s, rad/s)
-SETTLE_NUDGE = 0.05  # rad/s about x and y at the drop: an object balanced on an edge falls
+SETTLE_TILT = 10.0  # deg: the drop starts tilted by this, so that a pose which cannot take it falls
 _rest_cache: dict[tuple[str, str, float], tuple[np.ndarray, np.ndarray]] = {}
 
 
@@ -38,9 +38,11 @@ def settle_rest_pose(
 
     The object settles until it is at rest (`SETTLE_SPEED`, between the `SETTLE_SECONDS`
     bounds): a fixed 1.5 s left the hammers still toppling off their heads, and they then fell
-    over in the episode before the hand arrived. The drop starts with a slight spin
-    (`SETTLE_NUDGE`) so that an object balanced in an unstable equilibrium falls here too;
-    stable poses (a bottle standing) keep. Native MuJoCo, once per asset, hand and
+    over in the episode before the hand arrived. The drop starts tilted by `SETTLE_TILT` about
+    the horizontal diagonal, so that an object balanced on a small base (a hammer stood on its
+    handle's end, which tips over at ~5 degrees and fell at the hand's first touch) lies down
+    here; a pose that takes the tilt (a bottle or mug standing, ~25 degrees) rights itself.
+    Native MuJoCo, once per asset, hand and
     ``impratio`` (cached in memory by asset id). ``impratio``: the env's (it sets how deep a
     pyramidal contact settles); None: the model's.
 
@@ -57,12 +59,16 @@ def settle_rest_pose(
     d = mujoco.MjData(mj_model)
     wz = idx.wrist_qpos_adr[2]
     d.qpos[wz] = d.ctrl[idx.wrist_actuator_ids[2]] = 1.5  # hand far above the table
-    lowest = min(float(p[:, 2].min()) for p in asset.pieces)
+    half = np.radians(SETTLE_TILT) / 2
+    quat = np.array([np.cos(half), np.sin(half) / np.sqrt(2), np.sin(half) / np.sqrt(2), 0.0])
+    tilt = np.zeros(9)
+    mujoco.mju_quat2Mat(tilt, quat)
+    tilt = tilt.reshape(3, 3)
+    lowest = min(float((p @ tilt.T)[:, 2].min()) for p in asset.pieces)
     o = idx.object_qpos_adr
     d.qpos[o : o + 3] = [0.0, 0.0, scene.config.table_top - lowest + 0.005]
-    d.qpos[o + 3 : o + 7] = [1.0, 0.0, 0.0, 0.0]
+    d.qpos[o + 3 : o + 7] = quat
     v = idx.object_dof_adr
-    d.qvel[v + 3 : v + 5] = SETTLE_NUDGE
     block = max(1, round(0.1 / mj_model.opt.timestep))
     while d.time < SETTLE_SECONDS[1]:
         for _ in range(block):

@@ -61,3 +61,13 @@ def test_a_standing_box_keeps_standing(scene, monkeypatch):
     height, axis = _rest(scene, box_asset("standing", (0.02, 0.02, 0.06)))
     assert abs(axis[2]) > 0.999
     assert height == pytest.approx(0.06, abs=0.003)
+
+
+def test_a_box_on_a_small_base_lies_down(scene, monkeypatch):
+    """A 1.6 x 1.6 x 16 cm box stood on its end tips over at ~6 degrees (a hammer on its
+    handle's end): the drop's `SETTLE_TILT` lays it down, where a slight spin left it standing
+    at the env's impratio, to fall at the hand's first touch."""
+    monkeypatch.setattr(env_batch, "_rest_cache", {})
+    height, axis = _rest(scene, box_asset("post", (0.008, 0.008, 0.08)))
+    assert abs(axis[2]) < 0.1, axis
+    assert height < 0.012

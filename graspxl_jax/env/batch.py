@@ -42,9 +42,8 @@ def settle_rest_pose(
     the horizontal diagonal, so that an object balanced on a small base (a hammer stood on its
     handle's end, which tips over at ~5 degrees and fell at the hand's first touch) lies down
     here; a pose that takes the tilt (a bottle or mug standing, ~25 degrees) rights itself.
-    Native MuJoCo, once per asset, hand and
-    ``impratio`` (cached in memory by asset id). ``impratio``: the env's (it sets how deep a
-    pyramidal contact settles); None: the model's.
+    Native MuJoCo, once per asset, hand and ``impratio`` (cached in memory by asset id).
+    ``impratio``: the env's (it sets how deep a pyramidal contact settles); None: the model's.
 
     Returns:
       ``(3,)`` position and ``(4,)`` w,x,y,z orientation of the object frame at rest.

@@ -94,11 +94,23 @@ def test_collision_geoms_mjx_friendly(name):
 
 @per_hand
 def test_open_pose_has_no_self_contact(name):
+    """No two fingers, nor a finger and the palm, touch in the open pose.
+
+    A link may overlap its own descendants: LEAP's merged boxes (`collision.merge_boxes`) wrap a
+    bracket's child motor, as the plates they replace did. Scenes never collide hand with hand.
+    """
     model, data = open_pose_data(name)
-    pairs = [
-        (model.body(model.geom_bodyid[c.geom1]).name, model.body(model.geom_bodyid[c.geom2]).name)
-        for c in data.contact[: data.ncon]
-    ]
+
+    def ancestors(b):
+        while b:
+            yield b
+            b = model.body_parentid[b]
+
+    pairs = []
+    for c in data.contact[: data.ncon]:
+        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+        if b1 not in ancestors(b2) and b2 not in ancestors(b1):
+            pairs.append((model.body(b1).name, model.body(b2).name))
     assert pairs == []
 
 
@@ -201,3 +213,39 @@ def test_closing_keeps_the_palm(name):
     turn = np.arccos(np.clip((np.trace(rot_open.T @ rot_closed) - 1) / 2, -1, 1))
     assert turn < 0.05, f"{name}: the palm turned {turn:.3f} rad while closing"
     assert (gap_closed < gap_open).all(), (gap_open, gap_closed)
+
+
+def test_merge_boxes_keeps_the_outline():
+    """Two boxes on a rotated frame merge into their body-frame bounding box; a lone box stays."""
+    from graspxl_jax.hands.collision import merge_boxes
+
+    spec = mujoco.MjSpec()
+    shell = spec.worldbody.add_body(name="shell")
+    shell.add_geom(
+        name="a", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.02, 0.002], pos=[0, 0, 0.01]
+    )
+    shell.add_geom(
+        name="b",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.01, 0.002, 0.02],
+        pos=[0.0, 0.03, 0.0],
+        quat=[np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)],
+    )
+    shell.add_geom(
+        name="seen", type=mujoco.mjtGeom.mjGEOM_BOX, size=[1, 1, 1], contype=0, conaffinity=0
+    )
+    lone = spec.worldbody.add_body(name="lone", pos=[1, 0, 0])
+    lone.add_geom(
+        name="c", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01], pos=[0, 0, 0.1]
+    )
+
+    assert merge_boxes(spec) == 1
+    model = spec.compile()
+    a, c = model.geom("a").id, model.geom("c").id
+    assert model.ngeom == 3 and model.geom_contype[model.geom("seen").id] == 0
+    # b, turned 90 degrees about z, spans x in +-0.002, y in 0.03 +- 0.01, z in +-0.02.
+    np.testing.assert_allclose(model.geom_pos[a], [0.0, 0.01, 0.0], atol=1e-9)
+    np.testing.assert_allclose(model.geom_size[a], [0.01, 0.03, 0.02], atol=1e-9)
+    np.testing.assert_allclose(model.geom_quat[a], [1, 0, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(model.geom_pos[c], [0, 0, 0.1])
+    np.testing.assert_allclose(model.geom_size[c], [0.01, 0.01, 0.01])

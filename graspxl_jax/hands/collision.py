@@ -3,7 +3,8 @@
 MJX's jax implementation collides capsules, spheres, boxes and convex meshes; it cannot pair
 cylinders (or ellipsoids) with boxes or meshes, and mesh-mesh collisions cost grow with the hull
 size. `sanitize_collisions` rewrites a bare hand spec in place so that every collision geom is a
-primitive MJX handles or a convex mesh of at most ``max_vertices`` hull vertices.
+primitive MJX handles or a convex mesh of at most ``max_vertices`` hull vertices;
+`merge_boxes` replaces each body's collision boxes by their one bounding box.
 """
 
 from __future__ import annotations
@@ -34,6 +35,52 @@ def fit_capsule(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 
 def _is_collision(geom: mujoco.MjsGeom) -> bool:
     return bool(geom.contype or geom.conaffinity)
+
+
+_CORNER_SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+
+
+def merge_boxes(spec: mujoco.MjSpec) -> int:
+    """Replace each body's collision boxes, where it has two or more, by one box, in place.
+
+    The box is the body-frame bounding box of the boxes' corners; it keeps the first box's name
+    and attributes (friction, class, ...). MJX collides every hand geom with every object piece
+    each step, so a body made of a shell of thin plates (LEAP's links: 3-10 boxes each) costs
+    several times a solid one. The plates outline the link's outside, so the bounding box comes
+    close to the link itself: 0.9-1.6 times its visual mesh's hull volume on LEAP.
+
+    Args:
+      spec: a bare hand spec; compiled once here to read the boxes' body-frame poses.
+
+    Returns:
+      The number of collision boxes removed.
+    """
+    model = spec.compile()
+    by_body: dict[int, list[tuple[mujoco.MjsGeom, int]]] = {}
+    for geom, gid in zip(spec.geoms, range(model.ngeom), strict=True):
+        if _is_collision(geom) and geom.type == mujoco.mjtGeom.mjGEOM_BOX:
+            by_body.setdefault(int(model.geom_bodyid[gid]), []).append((geom, gid))
+    removed = 0
+    for boxes in by_body.values():
+        if len(boxes) < 2:
+            continue
+        corners = []
+        for _, gid in boxes:
+            rot = np.zeros(9)
+            mujoco.mju_quat2Mat(rot, model.geom_quat[gid])
+            local = _CORNER_SIGNS * model.geom_size[gid]
+            corners.append(local @ rot.reshape(3, 3).T + model.geom_pos[gid])
+        corners = np.concatenate(corners)
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        keep = boxes[0][0]
+        keep.fromto = [np.nan, 0.0, 0.0, 0.0, 0.0, 0.0]
+        keep.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+        keep.pos, keep.quat = 0.5 * (lo + hi), [1.0, 0.0, 0.0, 0.0]
+        keep.size = 0.5 * (hi - lo)
+        for geom, _ in boxes[1:]:
+            spec.delete(geom)
+        removed += len(boxes) - 1
+    return removed
 
 
 def sanitize_collisions(

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from graspxl_jax.errors import HandError
-from graspxl_jax.hands.collision import sanitize_collisions
+from graspxl_jax.hands.collision import merge_boxes, sanitize_collisions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,6 +33,8 @@ class MenagerieLayout:
       open_pose: (joint, angle) pairs of the open pose (bare names).
       skip_link_bodies: bodies with collision geoms that are not policy links.
       meshes_as_capsules: replace collision meshes by fitted capsules (else <= V-vertex hulls).
+      merge_boxes: replace each body's collision boxes by their bounding box
+        (`collision.merge_boxes`).
     """
 
     robot: str
@@ -45,6 +47,7 @@ class MenagerieLayout:
     open_pose: tuple[tuple[str, float], ...]
     skip_link_bodies: tuple[str, ...] = ()
     meshes_as_capsules: bool = False
+    merge_boxes: bool = False
 
 
 SHADOW = MenagerieLayout(
@@ -78,6 +81,10 @@ LEAP = MenagerieLayout(
     middle_third_joint_body="mf_ds",
     middle_flex_joints=("mf_mcp", "mf_pip", "mf_dip"),
     open_pose=(("th_cmc", 1.0), ("th_axl", 0.4)),
+    # Menagerie outlines each link with 3-10 thin plates (67 boxes); one box per link, and
+    # capsules for the four fingertip meshes, make its collision 7x cheaper (docs/hands.md).
+    merge_boxes=True,
+    meshes_as_capsules=True,
 )
 
 
@@ -171,6 +178,8 @@ def build_menagerie_hand(layout: MenagerieLayout, max_hull_vertices: int = 32) -
     pos, quat = _canonical_root_pose(spec, layout)
     root = spec.worldbody.first_body()
     root.pos, root.quat = pos, quat
+    if layout.merge_boxes:
+        merge_boxes(spec)
     sanitize_collisions(spec, max_hull_vertices, layout.meshes_as_capsules)
     model = spec.compile()
     data = mujoco.MjData(model)

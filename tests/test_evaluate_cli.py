@@ -74,3 +74,52 @@ def test_pd_baseline_cli_smoke(tmp_path, capsys):
     assert "no usable objects" in capsys.readouterr().err
     assert main(["--policy", str(tmp_path / "none"), "--objects", str(box)]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_resume_dir_skips_finished_batches(tmp_path):
+    """An evaluation split in batches keeps each finished one; a rerun reuses what matches."""
+    box = tmp_path / "box.obj"
+    trimesh.creation.box(extents=(0.06, 0.06, 0.1)).export(box)
+    kept = tmp_path / "batches"
+    common = [
+        "--baseline",
+        "pd",
+        "--hand",
+        "test_train_learning:TINY_HAND",
+        "--object-cache",
+        str(tmp_path / "cache"),
+        "--no-progress",
+        *SHORT,
+        "--objects",
+        str(box),
+        "--per-object",
+        "2",
+        "--max-worlds",
+        "1",
+        "--resume-dir",
+        str(kept),
+    ]
+
+    def run(name, *extra):
+        assert main(common + ["--json", str(tmp_path / name), *extra]) == 0
+        return json.loads((tmp_path / name).read_text())
+
+    full = run("full.json")
+    assert full["n_batches"] == 2 and full["resumed_batches"] == 0
+    assert sorted(p.name for p in kept.iterdir()) == ["batch-0000.npz", "batch-0001.npz"]
+
+    # Interrupted after the first batch (the second never written), or torn mid-write.
+    first = (kept / "batch-0000.npz").stat().st_mtime_ns
+    (kept / "batch-0001.npz").unlink()
+    resumed = run("resumed.json")
+    (kept / "batch-0001.npz").write_bytes(b"torn")
+    torn = run("torn.json")
+    assert resumed["resumed_batches"] == torn["resumed_batches"] == 1
+    assert (kept / "batch-0000.npz").stat().st_mtime_ns == first
+    for other in (resumed, torn):
+        assert other["trials"] == full["trials"] and other["objectives"] == full["objectives"]
+
+    # Another evaluation (other objectives) in the same folder reuses nothing.
+    other_seed = run("seed1.json", "--seed", "1")
+    assert other_seed["resumed_batches"] == 0
+    assert other_seed["objectives"] != full["objectives"]

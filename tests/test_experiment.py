@@ -298,6 +298,7 @@ def test_tiny_experiment_end_to_end(tmp_path):
     assert a["protocol"]["hand"] == "tiny" and a["episode_steps"] == 8
     assert a["overall"]["n"] == 2 and list(a["objects"]) == [str(box)]
     assert a["protocol"]["friction"] is None and a["device"]["platform"] == "cpu"
+    assert a["resumed_batches"] == 0 and not (root / "results" / ".partial" / "tiny-all").exists()
 
     # A row sharing the run: no training again; heading only, random friction.
     assert main(["tiny-direction", *common]) == 0

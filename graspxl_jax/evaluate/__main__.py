@@ -60,6 +60,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
     p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
     p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per env batch")
+    p.add_argument(
+        "--resume-dir",
+        default=None,
+        help="keep each finished batch here; the same command run again skips them",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -144,6 +149,8 @@ def run(args) -> dict:
         max_worlds=args.max_worlds,
         cache_dir=args.object_cache,
         progress=not args.no_progress,
+        resume_dir=args.resume_dir,
+        resume_key=json.dumps(who, sort_keys=True, default=str),
     )
     protocol = dict(
         hand=hand.name,

@@ -4,12 +4,18 @@ Every trial (object x objective) is one world of a `WorldBatch`; all trials run 
 batches as ``max_worlds`` allows. An episode is ``grasp_steps + hold_steps + lift_steps``
 control steps (100 + 30 + 50 in evaluation, phase ``free``) from the env's start pose for the
 objective; the controller (a policy or the PD baseline) acts on the batched state. The
-rollout keeps only the metrics of `metrics.RECORD_KEYS` per step.
+rollout keeps only the metrics of `metrics.RECORD_KEYS` per step. With ``resume_dir`` each
+finished batch is kept on disk, so an interrupted evaluation resumes at its first unfinished
+batch and gives the same result as an uninterrupted one.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+import os
+import pathlib
 import time
 from collections.abc import Callable, Sequence
 
@@ -189,6 +195,45 @@ def rollout(
     return {k: np.concatenate([p[k] for p in parts]) for k in metrics.RECORD_KEYS}
 
 
+def batch_fingerprint(key: str, hand: HandSpec, objects, cfg, trials, seed: int, **more) -> str:
+    """What one evaluation's batches depend on, as a hex digest (see `evaluate`'s ``resume_dir``).
+
+    ``key`` names the controller (the caller's: a policy checkpoint, the baseline's settings);
+    the rest is the hand, the objects' sources and content ids, the env config, the trials and
+    their objectives' seed, and ``more`` (batch size, scene settings, given components).
+    """
+    parts = dict(
+        key=key,
+        hand=hand.name,
+        objects=[(source, asset.id) for source, asset in objects],
+        cfg=cfg.to_dict() if hasattr(cfg, "to_dict") else cfg,
+        trials=[(t.object, t.index, repr(t.spec)) for t in trials],
+        seed=seed,
+        **more,
+    )
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def _load_batch(path: pathlib.Path, fingerprint: str):
+    """A kept batch's ``(recorded, entries)``, or None (missing, torn, or another evaluation's)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["fingerprint"]) != fingerprint:
+                return None
+            return {k: z[k] for k in metrics.RECORD_KEYS}, json.loads(str(z["entries"]))
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _save_batch(path: pathlib.Path, fingerprint: str, recorded: dict, entries: list) -> None:
+    """Write a batch atomically (a temporary file, then a rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, fingerprint=fingerprint, entries=json.dumps(entries), **recorded)
+    os.replace(tmp, path)
+
+
 def evaluate(
     hand: HandSpec,
     objects: Sequence[tuple[str, ObjectAsset]],
@@ -204,6 +249,8 @@ def evaluate(
     progress: bool = True,
     given: Sequence[str] = COMPONENTS,
     scene_config: SceneConfig | None = None,
+    resume_dir: str | os.PathLike | None = None,
+    resume_key: str = "",
 ) -> dict:
     """Evaluate a controller on objects with the paper's protocol.
 
@@ -222,10 +269,16 @@ def evaluate(
       given: components of the sampled objectives kept (see `build_objectives`).
       scene_config: scene settings (``n_pieces`` is set from the objects); None: the
         defaults. ``SceneConfig(object_friction=None)`` takes each asset's own friction.
+      resume_dir: keep each finished batch here (``batch-NNNN.npz``, written atomically) and
+        reuse the ones an earlier call of the same evaluation left: same ``resume_key``, hand,
+        objects, config, trials, seed and batch size (`batch_fingerprint`); files of any other
+        evaluation are overwritten. The caller removes the folder when it is done with it.
+      resume_key: names the controller for ``resume_dir`` (e.g. its checkpoint and step).
 
     Returns:
       ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
-      back with ``--objectives``), ``trials`` (per-trial final metrics) and ``seconds``.
+      back with ``--objectives``), ``trials`` (per-trial final metrics), ``n_batches``,
+      ``resumed_batches`` (taken from ``resume_dir``) and ``seconds`` (this call's).
 
     Raises:
       MeshError: no objects; ObjectiveError: see `build_objectives`.
@@ -246,17 +299,39 @@ def evaluate(
     batches = [trials[i : i + max_worlds] for i in range(0, len(trials), max_worlds)]
     start = time.perf_counter()
     bar = tqdm(total=n_steps * len(batches), unit="step", desc="evaluate", disable=not progress)
-    steps, entries = [], []
-    for batch in batches:
-        assignment = np.array([t.object for t in batch])
-        env = make_batched_env(scene, assets, len(batch), cfg, assignment)
-        objective = build_objectives(env, batch, objects, seed, cache_dir, given)
-        steps.append(rollout(env, make_controller(env), objective, n_steps, seed, bar))
-        names = [objects[t.object][0] for t in batch]
-        for entry, t in zip(to_entries(objective, names), batch, strict=True):
-            if t.spec is not None and t.spec.graspable is not None:
-                entry["graspable"] = t.spec.graspable
-            entries.append(entry)
+    fingerprint = batch_fingerprint(
+        resume_key,
+        hand,
+        objects,
+        cfg,
+        trials,
+        seed,
+        max_worlds=max_worlds,
+        given=sorted(given),
+        scene=dataclasses.asdict(scene_config),
+    )
+    steps, entries, resumed = [], [], 0
+    for i, batch in enumerate(batches):
+        path = None if resume_dir is None else pathlib.Path(resume_dir) / f"batch-{i:04d}.npz"
+        kept = None if path is None else _load_batch(path, fingerprint)
+        if kept is not None:
+            recorded, batch_entries = kept
+            resumed += 1
+            bar.update(n_steps)
+        else:
+            assignment = np.array([t.object for t in batch])
+            env = make_batched_env(scene, assets, len(batch), cfg, assignment)
+            objective = build_objectives(env, batch, objects, seed, cache_dir, given)
+            recorded = rollout(env, make_controller(env), objective, n_steps, seed, bar)
+            names = [objects[t.object][0] for t in batch]
+            batch_entries = to_entries(objective, names)
+            for entry, t in zip(batch_entries, batch, strict=True):
+                if t.spec is not None and t.spec.graspable is not None:
+                    entry["graspable"] = t.spec.graspable
+            if path is not None:
+                _save_batch(path, fingerprint, recorded, batch_entries)
+        steps.append(recorded)
+        entries.extend(batch_entries)
     bar.close()
     recorded = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.RECORD_KEYS}
     final = metrics.final_metrics(recorded)
@@ -278,6 +353,7 @@ def evaluate(
         objectives=entries,
         trials=per_trial,
         n_batches=len(batches),
+        resumed_batches=resumed,
         episode_steps=n_steps,
         seconds=round(time.perf_counter() - start, 2),
     )

@@ -4,7 +4,8 @@ Training is `graspxl_jax.train.train` into ``<root>/runs/<training name>``, shar
 that names the same `Training`; evaluation is `graspxl_jax.evaluate.evaluate` with the row's
 objects, objectives and friction. The result, ``<root>/results/<row>.json``, is the evaluation's
 JSON (as ``python -m graspxl_jax.evaluate --json`` writes it) plus the row's config, the
-paper's numbers and what ran where.
+paper's numbers and what ran where. Until it is written, finished evaluation batches wait in
+``<root>/results/.partial/<row>/``, so an interrupted evaluation resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import dataclasses
 import json
 import os
 import pathlib
+import shutil
 import socket
 import time
 
@@ -22,6 +24,7 @@ import numpy as np
 from graspxl_jax.experiment.config import DEFAULT_ROOT, REPO_ROOT, ExperimentError, ObjectSet, Row
 
 RESULTS = "results"
+PARTIAL = ".partial"  # under RESULTS: finished batches of unfinished evaluations
 RUNS = "runs"
 SESSIONS = "experiment_sessions.jsonl"
 """Per run directory: one line per training session started by this module (time, device)."""
@@ -210,8 +213,12 @@ def evaluate_row(
     data_root=None,
     max_worlds: int = 4096,
     progress: bool = True,
+    resume_dir: str | pathlib.Path | None = None,
 ) -> dict:
     """Evaluate a policy directory (or the row's baseline) on the row's objects.
+
+    ``resume_dir``: keep finished batches there and reuse those of an interrupted call
+    (`graspxl_jax.evaluate.protocol.evaluate`).
 
     Returns:
       The evaluation's JSON as the evaluate CLI writes it (``protocol``, ``skipped_objects``,
@@ -251,6 +258,8 @@ def evaluate_row(
         progress=progress,
         given=row.given,
         scene_config=scene_config,
+        resume_dir=resume_dir,
+        resume_key=json.dumps(dict(row=row.to_dict(), **who), sort_keys=True, default=str),
     )
     protocol = dict(
         hand=hand.name,
@@ -344,6 +353,9 @@ def run_experiment(
         info.update(path=_canonical(str(policy)), **status)
     k = per_object or row.per_object
     log(f"{row.name}: evaluating on {row.objects.name} ({k} objectives per object)")
+    # Finished evaluation batches, kept until the result is written: a rerun after an
+    # interruption resumes at the first unfinished one.
+    partial_dir = root / RESULTS / PARTIAL / row.name
     evaluation = evaluate_row(
         row,
         policy,
@@ -353,6 +365,7 @@ def run_experiment(
         data_root=data_root,
         max_worlds=max_worlds,
         progress=progress,
+        resume_dir=partial_dir,
     )
     if policy is not None:
         info["steps_done"] = evaluation["protocol"].get("steps_done", info.get("steps_done"))
@@ -372,6 +385,7 @@ def run_experiment(
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(result, indent=1))
     os.replace(tmp, path)
+    shutil.rmtree(partial_dir, ignore_errors=True)
     overall = result["overall"]
     log(
         f"{row.name}: success {100 * overall['success_rate']:.1f} % over {overall['n']} trials "

@@ -247,5 +247,6 @@ def test_merge_boxes_keeps_the_outline():
     np.testing.assert_allclose(model.geom_pos[a], [0.0, 0.01, 0.0], atol=1e-9)
     np.testing.assert_allclose(model.geom_size[a], [0.01, 0.03, 0.02], atol=1e-9)
     np.testing.assert_allclose(model.geom_quat[a], [1, 0, 0, 0], atol=1e-9)
+    assert model.geom_group[a] == 3 and model.geom_group[c] == 0  # hidden in renders
     np.testing.assert_allclose(model.geom_pos[c], [0, 0, 0.1])
     np.testing.assert_allclose(model.geom_size[c], [0.01, 0.01, 0.01])

@@ -44,10 +44,12 @@ def merge_boxes(spec: mujoco.MjSpec) -> int:
     """Replace each body's collision boxes, where it has two or more, by one box, in place.
 
     The box is the body-frame bounding box of the boxes' corners; it keeps the first box's name
-    and attributes (friction, class, ...). MJX collides every hand geom with every object piece
-    each step, so a body made of a shell of thin plates (LEAP's links: 3-10 boxes each) costs
-    several times a solid one. The plates outline the link's outside, so the bounding box comes
-    close to the link itself: 0.9-1.6 times its visual mesh's hull volume on LEAP.
+    and attributes (friction, class, ...) and moves to geom group 3, which renders and mesh
+    exports leave out, so that they show the visual meshes it wraps. MJX collides every hand
+    geom with every object piece each step, so a body made of a shell of thin plates (LEAP's
+    links: 3-10 boxes each) costs several times a solid one. The plates outline the link's
+    outside, so the bounding box comes close to the link itself: 0.9-1.6 times its visual
+    mesh's hull volume on LEAP.
 
     Args:
       spec: a bare hand spec; compiled once here to read the boxes' body-frame poses.
@@ -77,6 +79,7 @@ def merge_boxes(spec: mujoco.MjSpec) -> int:
         keep.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
         keep.pos, keep.quat = 0.5 * (lo + hi), [1.0, 0.0, 0.0, 0.0]
         keep.size = 0.5 * (hi - lo)
+        keep.group = 3
         for geom, _ in boxes[1:]:
             spec.delete(geom)
         removed += len(boxes) - 1

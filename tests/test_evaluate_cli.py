@@ -22,10 +22,9 @@ SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
 KEYS = ("midpoint_error_cm", "heading_error_rad", "rotation_error_rad", "contact_ratio")
 
 
-def test_pd_baseline_cli_smoke(tmp_path, capsys):
-    box = tmp_path / "box.obj"
-    trimesh.creation.box(extents=(0.06, 0.06, 0.1)).export(box)
-    common = [
+def pd_args(tmp_path) -> list[str]:
+    """The tiny hand's PD baseline, short episodes, objects cached under ``tmp_path``."""
+    return [
         "--baseline",
         "pd",
         "--hand",
@@ -35,6 +34,12 @@ def test_pd_baseline_cli_smoke(tmp_path, capsys):
         "--no-progress",
         *SHORT,
     ]
+
+
+def test_pd_baseline_cli_smoke(tmp_path, capsys):
+    box = tmp_path / "box.obj"
+    trimesh.creation.box(extents=(0.06, 0.06, 0.1)).export(box)
+    common = pd_args(tmp_path)
     missing = tmp_path / "missing.obj"
     out = tmp_path / "a.json"
     argv = ["--objects", str(box), str(missing), "--per-object", "2", "--json", str(out)]
@@ -82,14 +87,7 @@ def test_resume_dir_skips_finished_batches(tmp_path):
     trimesh.creation.box(extents=(0.06, 0.06, 0.1)).export(box)
     kept = tmp_path / "batches"
     common = [
-        "--baseline",
-        "pd",
-        "--hand",
-        "test_train_learning:TINY_HAND",
-        "--object-cache",
-        str(tmp_path / "cache"),
-        "--no-progress",
-        *SHORT,
+        *pd_args(tmp_path),
         "--objects",
         str(box),
         "--per-object",

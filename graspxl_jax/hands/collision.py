@@ -37,7 +37,8 @@ def _is_collision(geom: mujoco.MjsGeom) -> bool:
     return bool(geom.contype or geom.conaffinity)
 
 
-_CORNER_SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+BOX_CORNER_SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+"""``(8, 3)`` signs of a box's corners: corner = centre + signs * half-extents."""
 
 
 def merge_boxes(spec: mujoco.MjSpec) -> int:
@@ -70,7 +71,7 @@ def merge_boxes(spec: mujoco.MjSpec) -> int:
         for _, gid in boxes:
             rot = np.zeros(9)
             mujoco.mju_quat2Mat(rot, model.geom_quat[gid])
-            local = _CORNER_SIGNS * model.geom_size[gid]
+            local = BOX_CORNER_SIGNS * model.geom_size[gid]
             corners.append(local @ rot.reshape(3, 3).T + model.geom_pos[gid])
         corners = np.concatenate(corners)
         lo, hi = corners.min(axis=0), corners.max(axis=0)

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from graspxl_jax.errors import HandError
-from graspxl_jax.hands.collision import merge_boxes, sanitize_collisions
+from graspxl_jax.hands.collision import BOX_CORNER_SIGNS, merge_boxes, sanitize_collisions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,8 +126,7 @@ def _body_tip_offset(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> n
         centre = data.geom_xpos[g]
         # Corners of the geom's local AABB, in the body frame.
         c, h = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-        world = centre + (c + signs * h) @ rot.T
+        world = centre + (c + BOX_CORNER_SIGNS * h) @ rot.T
         local = (world - data.xpos[body]) @ data.xmat[body].reshape(3, 3)
         proj = local @ axis
         i = int(np.argmax(proj))

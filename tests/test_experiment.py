@@ -198,7 +198,10 @@ def test_results_table_from_fake_results(tmp_path):
         "t3-large": ([True, False, False, False], [2.0, 2.0, 2.0, 2.0]),
     }
     for name, (success, midpoint) in fakes.items():
-        (results / f"{name}.json").write_text(json.dumps(_fake_result(name, success, midpoint)))
+        result = _fake_result(name, success, midpoint)
+        if name == "t3-small":  # finished by a second call, `evaluate --resume-dir`
+            result.update(n_batches=2, resumed_batches=1)
+        (results / f"{name}.json").write_text(json.dumps(result))
     (results / "broken.json").write_text("{")  # skipped
     text = render(CATALOGUE, results)
     lines = text.splitlines()
@@ -222,6 +225,9 @@ def test_results_table_from_fake_results(tmp_path):
     assert pd.startswith("|  | ours | not run | not run | not run | not run | not run |")
     assert "- `t2-ours-procedural` (`make experiment NAME=t2-ours-procedural`): run 2030" in text
     assert "1x NVIDIA H100 80GB HBM3" in text
+    small = [ln for ln in lines if ln.startswith("- `t3-small`")][0]
+    assert "1 of its 2 batches came from an earlier, interrupted call" in small
+    assert "earlier, interrupted" not in text.replace(small, "")
     assert "- `t5-leap-mesh` (`make experiment NAME=t5-leap-mesh`): not run." in text
     # The friction table shows the paper's "original" 81.6 % for the same run as Table 2's 81.0.
     assert "| Original experiment | paper | 81.6 | — |" in text

@@ -169,6 +169,12 @@ def _note(row: Row, result: dict | None) -> str:
             f"run {result.get('created', '?')}, evaluated on {device.get('count', '?')}x "
             f"{device.get('kind', '?')} in {result.get('seconds', '?')} s"
         )
+        resumed = result.get("resumed_batches", 0)
+        if resumed:
+            status += (
+                f" (the last call's; {resumed} of its {result.get('n_batches', '?')} batches"
+                " came from an earlier, interrupted call)"
+            )
         if policy.get("kind") != "pd":
             status += f"; policy `{policy.get('checkpoint', policy.get('path', '?'))}`"
             status += f" ({policy.get('kind')})"

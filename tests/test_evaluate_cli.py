@@ -8,13 +8,17 @@ same, so it reuses the first run's compiles through the persistent cache.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
+import ml_collections
 import numpy as np
 import pytest
 import trimesh
 
 from graspxl_jax.evaluate.__main__ import main
+from graspxl_jax.evaluate.protocol import batch_fingerprint
+from graspxl_jax.scene.build import build_scene
 
 pytestmark = pytest.mark.xdist_group("evaluate")
 
@@ -121,3 +125,22 @@ def test_resume_dir_skips_finished_batches(tmp_path):
     other_seed = run("seed1.json", "--seed", "1")
     assert other_seed["resumed_batches"] == 0
     assert other_seed["objectives"] != full["objectives"]
+
+
+def test_batch_fingerprint_covers_the_hand():
+    """Kept batches belong to one hand: an edited grasp pose or MJCF is another evaluation."""
+    from test_train_learning import TINY_HAND, build_tiny_hand
+
+    def fingerprint(hand):
+        scene = build_scene(hand, hand.build())
+        return batch_fingerprint("pd", scene, [], ml_collections.ConfigDict(), [], 0)
+
+    def longer_palm():
+        spec = build_tiny_hand()
+        spec.geom("palm_col").size = [0.01, 0.035, 0.031]
+        return spec
+
+    same = fingerprint(TINY_HAND)
+    assert fingerprint(dataclasses.replace(TINY_HAND)) == same
+    assert fingerprint(dataclasses.replace(TINY_HAND, grasp_pose=(("finger_flex", 1.0),))) != same
+    assert fingerprint(dataclasses.replace(TINY_HAND, build=longer_palm)) != same

@@ -18,7 +18,6 @@ import trimesh
 
 from graspxl_jax.evaluate.__main__ import main
 from graspxl_jax.evaluate.protocol import batch_fingerprint
-from graspxl_jax.scene.build import build_scene
 
 pytestmark = pytest.mark.xdist_group("evaluate")
 
@@ -132,8 +131,7 @@ def test_batch_fingerprint_covers_the_hand():
     from test_train_learning import TINY_HAND, build_tiny_hand
 
     def fingerprint(hand):
-        scene = build_scene(hand, hand.build())
-        return batch_fingerprint("pd", scene, [], ml_collections.ConfigDict(), [], 0)
+        return batch_fingerprint("pd", hand, [], ml_collections.ConfigDict(), [], 0)
 
     def longer_palm():
         spec = build_tiny_hand()

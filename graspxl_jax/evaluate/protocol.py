@@ -21,7 +21,6 @@ from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
-import mujoco
 import numpy as np
 from tqdm import tqdm
 
@@ -31,9 +30,9 @@ from graspxl_jax.errors import MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.evaluate.objectives import ObjectiveSpec, sample_objectives, to_entries, trial_keys
-from graspxl_jax.hands import HandSpec
+from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, prepare
-from graspxl_jax.scene.build import Scene, SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig, build_scene
 
 MAX_CHUNK = 30
 """Most control steps per jitted call (the progress bar moves once per call)."""
@@ -196,26 +195,19 @@ def rollout(
     return {k: np.concatenate([p[k] for p in parts]) for k in metrics.RECORD_KEYS}
 
 
-def model_digest(model: mujoco.MjModel) -> str:
-    """A hex digest of a compiled model (its MJB bytes): the same for the same spec and MuJoCo."""
-    buffer = np.zeros(mujoco.mj_sizeModel(model), np.uint8)
-    mujoco.mj_saveModel(model, None, buffer)
-    return hashlib.sha256(buffer.tobytes()).hexdigest()
-
-
-def batch_fingerprint(key: str, scene: Scene, objects, cfg, trials, seed: int, **more) -> str:
+def batch_fingerprint(key: str, hand: HandSpec, objects, cfg, trials, seed: int, **more) -> str:
     """What one evaluation's batches depend on, as a hex digest (see `evaluate`'s ``resume_dir``).
 
     ``key`` names the controller (the caller's: a policy checkpoint, the baseline's settings);
-    the rest is the hand (its description and the compiled scene, so an edited grasp pose,
-    gain or MJCF counts as another hand), the objects' sources and content ids, the env config,
-    the trials and their objectives' seed, and ``more`` (batch size, given components).
+    the rest is the hand (its description and `hand_id`, so an edited grasp pose, gain or
+    MJCF counts as another hand), the objects' sources and content ids, the env config, the
+    trials and their objectives' seed, and ``more`` (batch size, scene settings, given
+    components).
     """
     parts = dict(
         key=key,
-        hand=repr(scene.hand),
-        model=model_digest(scene.mj_model),
-        scene=dataclasses.asdict(scene.config),
+        hand=repr(hand),
+        hand_id=hand_id(hand),
         objects=[(source, asset.id) for source, asset in objects],
         cfg=cfg.to_dict(),
         trials=[(t.object, t.index, repr(t.spec)) for t in trials],
@@ -282,9 +274,9 @@ def evaluate(
         defaults. ``SceneConfig(object_friction=None)`` takes each asset's own friction.
       resume_dir: keep each finished batch here (``batch-NNNN.npz``, written atomically) and
         reuse the ones an earlier call of the same evaluation left: same ``resume_key``, hand
-        and scene, objects, config, trials, seed and batch size (`batch_fingerprint`); files
-        of any other evaluation are overwritten. The caller removes the folder when it is done
-        with it.
+        (`hand_id` included), objects, config, trials, seed and batch size
+        (`batch_fingerprint`); files of any other evaluation are overwritten. The caller
+        removes the folder when it is done with it.
       resume_key: names the controller for ``resume_dir`` (e.g. its checkpoint and step).
 
     Returns:
@@ -312,7 +304,15 @@ def evaluate(
     start = time.perf_counter()
     bar = tqdm(total=n_steps * len(batches), unit="step", desc="evaluate", disable=not progress)
     fingerprint = batch_fingerprint(
-        resume_key, scene, objects, cfg, trials, seed, max_worlds=max_worlds, given=sorted(given)
+        resume_key,
+        hand,
+        objects,
+        cfg,
+        trials,
+        seed,
+        max_worlds=max_worlds,
+        given=sorted(given),
+        scene=dataclasses.asdict(scene_config),
     )
     steps, entries, resumed = [], [], 0
     for i, batch in enumerate(batches):

@@ -5,7 +5,14 @@
 """
 
 from graspxl_jax.hands.registry import HANDS, Hand, hand_names, hand_spec, load_hand
-from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_BODY, WRIST_JOINTS, HandSpec, mount_on_wrist
+from graspxl_jax.hands.spec import (
+    HAND_PREFIX,
+    WRIST_BODY,
+    WRIST_JOINTS,
+    HandSpec,
+    hand_id,
+    mount_on_wrist,
+)
 
 __all__ = [
     "HAND_PREFIX",
@@ -14,6 +21,7 @@ __all__ = [
     "WRIST_JOINTS",
     "Hand",
     "HandSpec",
+    "hand_id",
     "hand_names",
     "hand_spec",
     "load_hand",

@@ -14,6 +14,7 @@ fingertip sites and the two midpoint sites. ``mount_on_wrist`` wraps it in the 6
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from collections.abc import Callable
 
 import mujoco
@@ -76,6 +77,11 @@ class HandSpec:
             raise ValueError(f"{self.name}: links and fingertips must not be empty")
         if self.solver_iterations < 1:
             raise ValueError(f"{self.name}: solver_iterations must be >= 1")
+
+
+def hand_id(spec: HandSpec) -> str:
+    """Content id of a hand: a hash of its bare MJCF (16 hex digits)."""
+    return hashlib.sha256(spec.build().to_xml().encode()).hexdigest()[:16]
 
 
 def mount_on_wrist(bare: mujoco.MjSpec, hand: HandSpec) -> mujoco.MjSpec:

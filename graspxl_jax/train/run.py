@@ -9,7 +9,6 @@ learning rate) is not carried over, since Brax does not save it.
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import json
 import pathlib
@@ -20,7 +19,7 @@ from brax.training.agents.ppo import train as ppo
 
 from graspxl_jax.env import make_batched_env
 from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
-from graspxl_jax.hands import HandSpec, hand_spec
+from graspxl_jax.hands import HandSpec, hand_id, hand_spec
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train import checkpoint as ckpt
@@ -47,11 +46,6 @@ def resolve_hand(name: str) -> HandSpec:
     if not isinstance(spec, HandSpec):
         raise HandError(f"{name!r} is a {type(spec).__name__}, not a HandSpec")
     return spec
-
-
-def hand_id(spec: HandSpec) -> str:
-    """Content id of a hand: a hash of its bare MJCF."""
-    return hashlib.sha256(spec.build().to_xml().encode()).hexdigest()[:16]
 
 
 def load_objects(

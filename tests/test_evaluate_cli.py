@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import jax
 import ml_collections
 import numpy as np
 import pytest
@@ -52,6 +53,9 @@ def test_pd_baseline_cli_smoke(tmp_path, capsys):
     assert "overall" in printed and "suc. %" in printed
 
     assert a["protocol"]["hand"] == "tiny" and a["protocol"]["lift_steps"] == 2
+    machine = a["machine"]
+    assert machine["platform"] == "cpu" and machine["cores"] >= 1 and machine["cpu"]
+    assert machine["versions"]["jax"] == jax.__version__ and machine["versions"]["mujoco"]
     assert a["episode_steps"] == 8 and a["n_batches"] == 1
     assert [d["source"] for d in a["skipped_objects"]] == [str(missing)]
     assert a["overall"]["n"] == 2 and list(a["objects"]) == [str(box)]

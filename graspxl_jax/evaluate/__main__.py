@@ -119,6 +119,7 @@ def run(args) -> dict:
     from graspxl_jax.evaluate import data, metrics
     from graspxl_jax.evaluate.objectives import match_objects, read_objectives
     from graspxl_jax.evaluate.protocol import evaluate
+    from graspxl_jax.provenance import machine_record
     from graspxl_jax.train.config import apply_overrides
 
     if args.per_object < 0 or args.max_worlds < 1:
@@ -164,7 +165,7 @@ def run(args) -> dict:
         lift_steps=cfg.lift_steps,
         overrides=list(args.set),
     )
-    result = dict(protocol=protocol, skipped_objects=dropped, **result)
+    result = dict(protocol=protocol, machine=machine_record(), skipped_objects=dropped, **result)
     print(metrics.format_table(result, "all"))
     print(metrics.format_table(result, "successful"))
     print(metrics.format_outcomes(result))

@@ -16,12 +16,12 @@ import json
 import os
 import pathlib
 import shutil
-import socket
 import time
 
 import numpy as np
 
 from graspxl_jax.experiment.config import DEFAULT_ROOT, REPO_ROOT, ExperimentError, ObjectSet, Row
+from graspxl_jax.provenance import machine_record
 
 RESULTS = "results"
 PARTIAL = ".partial"  # under RESULTS: finished batches of unfinished evaluations
@@ -122,19 +122,6 @@ def run_status(run_dir: pathlib.Path) -> dict | None:
     )
 
 
-def device_info() -> dict:
-    """The JAX devices of this process (platform, kind, count) and the host name."""
-    import jax
-
-    devices = jax.devices()
-    return dict(
-        platform=devices[0].platform,
-        kind=devices[0].device_kind,
-        count=len(devices),
-        host=socket.gethostname(),
-    )
-
-
 def ensure_trained(
     row: Row,
     run_dir: pathlib.Path,
@@ -184,7 +171,7 @@ def ensure_trained(
             seconds=round(time.time() - start, 1),
             steps_before=steps_before,
             steps_after=manifest["steps_done"],
-            device=device_info(),
+            device=machine_record(),
         )
         with open(pathlib.Path(run_dir) / SESSIONS, "a") as f:
             f.write(json.dumps(session) + "\n")
@@ -376,7 +363,7 @@ def run_experiment(
         paper=row.paper,
         paper_source=row.source,
         policy=info,
-        device=device_info(),
+        device=machine_record(),
         created=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         **evaluation,
     )

@@ -21,7 +21,6 @@ import json
 import os
 import pathlib
 import shutil
-from importlib import metadata
 from typing import Any
 
 import flax.serialization
@@ -35,6 +34,7 @@ from brax.training.types import identity_observation_preprocessor as no_preproce
 from orbax import checkpoint as ocp
 
 from graspxl_jax.errors import CheckpointError
+from graspxl_jax.provenance import package_versions
 
 RUN_MANIFEST = "manifest.json"
 CHUNK_MANIFEST = "graspxl_manifest.json"
@@ -47,13 +47,7 @@ _PACKAGES = ("graspxl_jax", "jax", "jaxlib", "brax", "mujoco", "mujoco-mjx", "or
 
 def versions() -> dict[str, str]:
     """Installed versions of the packages a checkpoint depends on."""
-    out = {}
-    for name in _PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "missing"
-    return out
+    return package_versions(_PACKAGES, missing="missing")
 
 
 def write_json_atomic(path: pathlib.Path, data: Any) -> None:

@@ -26,7 +26,7 @@ from graspxl_jax.train import (
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import device_put_replicated
 from graspxl_jax.train.config import evaluates, steps_per_update
-from graspxl_jax.train.run import COMPILE_S, out_of_time
+from graspxl_jax.train.run import COMPILE_S, CompileClock, out_of_time
 from graspxl_jax.train.wrappers import episode_length
 
 pytestmark = pytest.mark.xdist_group("train")
@@ -338,11 +338,21 @@ def test_time_budget_stops_between_chunks():
     assert not out_of_time(500.0, [], 60.0)  # the first chunk always runs
     assert not out_of_time(100.0, [50.0], 160.0)  # 150 s <= 160 s: one more
     assert out_of_time(100.0, [70.0], 160.0)  # 170 s > 160 s: stop
-    # After the first (compiling) chunk, the slowest of the later ones sets the pace.
-    assert not out_of_time(100.0, [90.0, 20.0, 30.0], 140.0)
+    # The slowest chunk sets the pace (durations come with their compile time taken out).
+    assert not out_of_time(100.0, [40.0, 20.0, 30.0], 140.0)
     assert out_of_time(100.0, [10.0, 50.0, 30.0], 140.0)
     assert not out_of_time(1e6, [1e6], None)  # no budget
     # A chunk of a phase new to the process also compiles its env.
     assert out_of_time(100.0, [10.0, 20.0], 120.0 + COMPILE_S - 1, compiles=True)
     assert not out_of_time(100.0, [10.0, 20.0], 120.0 + COMPILE_S, compiles=True)
     assert not out_of_time(0.0, [], 1.0, compiles=True)  # the process's first chunk runs
+
+
+def test_compile_clock_counts_compiles_while_open():
+    x = jnp.arange(7.0)
+    with CompileClock() as clock:
+        jax.jit(lambda v: jnp.cumsum(v) * 3.0)(x).block_until_ready()
+    counted = clock.seconds
+    assert counted > 0
+    jax.jit(lambda v: jnp.cumprod(v) - 1.0)(x).block_until_ready()  # closed: not counted
+    assert clock.seconds == counted

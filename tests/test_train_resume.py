@@ -109,6 +109,7 @@ def test_resume_after_sigkill(tmp_path):
         assert (m["chunk"], m["phase"], m["steps_done"]) == (i, phase, 64 * (i + 1))
         assert m["identity"] == manifest["identity"]
         assert m["env_config"]["phase"] == phase
+        assert m["seconds"] >= m["compile_seconds"] >= 0 and m["machine"]["platform"] == "cpu"
     assert m["restored_from"] == f"{64:012d}"
     assert manifest["identity"]["objects"][0]["id"]
     rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]

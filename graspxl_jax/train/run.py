@@ -9,18 +9,21 @@ learning rate) is not carried over, since Brax does not save it.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import pathlib
 import time
 from collections.abc import Sequence
 
+import jax
 from brax.training.agents.ppo import train as ppo
 
 from graspxl_jax.env import make_batched_env
 from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
 from graspxl_jax.hands import HandSpec, hand_id, hand_spec
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
+from graspxl_jax.provenance import machine_record
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
@@ -150,26 +153,56 @@ def resume_diffs(stored: dict | None, identity: dict) -> list[str]:
 # env program: ~4 minutes cold on an H100, the seventh session; nothing with the cache warm).
 COMPILE_S = 300.0
 
+# jax.monitoring events whose durations `CompileClock` sums: lowering to MLIR and XLA's compile
+# (or its persistent-cache lookup). Not the jaxpr trace events, which nest.
+COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+
+
+class CompileClock:
+    """Seconds this process spends lowering and compiling while the clock is open.
+
+    >>> with CompileClock() as clock:   # doctest: +SKIP
+    ...     train_chunk()
+    >>> clock.seconds                    # doctest: +SKIP
+    """
+
+    def __init__(self):
+        self.seconds = 0.0
+
+    def _listen(self, event: str, duration_secs: float, **_) -> None:
+        if event in COMPILE_EVENTS:
+            self.seconds += duration_secs
+
+    def __enter__(self) -> CompileClock:
+        jax.monitoring.register_event_duration_secs_listener(self._listen)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        jax.monitoring.unregister_event_duration_listener(self._listen)
+
 
 def out_of_time(
     elapsed: float, chunk_s: Sequence[float], max_seconds: float | None, compiles: bool = False
 ) -> bool:
     """Whether the next chunk could end past the budget.
 
-    The next chunk is taken to last as long as the slowest chunk after this process's first
-    (which also compiled; chunks with an eval take longer than those without), or as the
-    first while it is the only one, plus `COMPILE_S` when it ``compiles`` (its phase is new to
-    this process: the switch to phase `free` compiles another env).
+    The next chunk is taken to last as long as the slowest chunk this process trained, less
+    what that chunk spent compiling (`CompileClock`), plus `COMPILE_S` when it ``compiles`` (its
+    phase is new to this process: the switch to phase `free` compiles another env). So a cold
+    first chunk (~4 minutes of compile on an H100, then ~1.5 minutes of training) does not
+    stop the next one from fitting into the minutes left.
 
     Args:
       elapsed: seconds since the process started training; chunk_s: the durations of the
-        chunks this process trained (none before the first, which therefore always runs);
-        max_seconds: the budget, or None for none.
+        chunks this process trained, their compile time taken out (none before the first,
+        which therefore always runs); max_seconds: the budget, or None for none.
     """
     if max_seconds is None or not chunk_s:
         return False
-    pace = max(chunk_s[1:]) if len(chunk_s) > 1 else chunk_s[0]
-    return elapsed + pace + (COMPILE_S if compiles else 0.0) > max_seconds
+    return elapsed + max(chunk_s) + (COMPILE_S if compiles else 0.0) > max_seconds
 
 
 def _ppo_kwargs(cfg) -> dict:
@@ -206,8 +239,8 @@ def train(
         must be those given.
       progress: show the progress bar.
       max_seconds: wall-time budget: no chunk is started that would, at the pace of the
-        previous one, end past it (the run stops between chunks, resumable; the first chunk
-        always runs).
+        chunks before it (`out_of_time`), end past it (the run stops between chunks,
+        resumable; the first chunk always runs).
 
     Returns:
       The run manifest (also ``run_dir/manifest.json``); ``steps_done < total_steps`` when
@@ -252,14 +285,14 @@ def train(
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
     start, chunk_s = time.monotonic(), []
-    try:
+    with CompileClock() as clock, contextlib.closing(logger):
         for chunk in chunks[done:]:
             elapsed = time.monotonic() - start
             # A phase other than the built env's compiles a new env (phases only go forward).
             if out_of_time(elapsed, chunk_s, max_seconds, chunk.phase != env_phase):
                 logger.note(f"time budget: stop after {elapsed:.0f} s, before chunk {chunk.index}")
                 break
-            chunk_start = time.monotonic()
+            chunk_start, compile_start = time.monotonic(), clock.seconds
             env_cfg = env_config(cfg, chunk.phase)
             if env_phase != chunk.phase:
                 env = make_batched_env(scene, assets, cfg.ppo.num_envs, env_cfg)
@@ -295,14 +328,19 @@ def train(
                 action_size=int(env.action_size),
                 metrics={k: float(v) for k, v in metrics.items()},
                 versions=manifest["versions"],
+                # Wall time of this chunk (its compile included), the part of it spent
+                # compiling, and where it ran: what docs/training.md's device minutes sum.
+                seconds=round(time.monotonic() - chunk_start, 1),
+                compile_seconds=round(clock.seconds - compile_start, 1),
+                machine=machine_record(),
             )
             path = ckpt.commit_chunk(run_dir, tmp, chunk.end, chunk_manifest)
             manifest["checkpoints"].append(path.name)
             manifest["steps_done"] = chunk.end
             ckpt.write_json_atomic(manifest_path, manifest)
-            chunk_s.append(time.monotonic() - chunk_start)
-    finally:
-        logger.close()
+            # Compiles on other threads could sum past the wall time: keep a quarter at least.
+            seconds = time.monotonic() - chunk_start
+            chunk_s.append(max(seconds - (clock.seconds - compile_start), 0.25 * seconds))
     return manifest
 
 

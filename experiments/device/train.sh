@@ -19,7 +19,7 @@ if [ ! -f /tmp/.jaxcache_carried ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>
 fi
 touch /tmp/train.start
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
-runs=()
+runs=() pids=()
 for name in $names; do
   hand=${name%%-*} run=experiments/runs/$name opts=experiments/device/runs/$name.args
   runs+=("$run")
@@ -34,9 +34,20 @@ for name in $names; do
     timeout $(( ${minutes%.*} * 60 + 30 )) python3 -m graspxl_jax.train "${args[@]}" \
       --max-minutes "$minutes" --no-progress 2>&1
     echo "train exit $?" ) >> "$run/train.log" &
+  pids+=($!)
 done
-wait
+# While training runs, $OUT/train.tar follows the run manifests (each new checkpoint), so a call
+# cut short (device time spent, machine taken back) still brings back the chunks it finished.
+snapshot() { tar cf "$OUT/train.tar.part" "${runs[@]}" 2> /dev/null && mv "$OUT/train.tar.part" "$OUT/train.tar"; }
+( last=; while sleep 10; do
+    now=$(cat "${runs[@]/%//manifest.json}" 2> /dev/null | md5sum)
+    if [ "$now" != "$last" ]; then snapshot && last=$now; fi
+  done ) &
+watcher=$!
+wait "${pids[@]}"
+kill $watcher 2> /dev/null; wait $watcher 2> /dev/null
 tar cf "$OUT/train.tar" "${runs[@]}"
+rm -f "$OUT/train.tar.part"
 # The cache to carry back: what training compiled (newer than the start) or what was carried in,
 # not the benchmarks' entries of the same call.
 ( cd /tmp && { find jaxcache -type f -newer /tmp/train.start; cat /tmp/jaxcache.carried 2>/dev/null; } \

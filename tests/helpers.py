@@ -120,7 +120,8 @@ def make_rollout(env, with_features: bool):
     def forward_features(m, obj, objective, qpos, qvel, ctrl):
         d = mjx.make_data(m).replace(qpos=qpos, qvel=qvel, ctrl=ctrl)
         d = mjx.forward(m, d)
-        f = compute_features(m, d, scene.index, maps, obj, objective, max_vel)
+        r = env.unwrapped.physics.readout(d)
+        f = compute_features(r, scene.index, maps, obj, objective, max_vel)
         con = d._impl.contact
         return f, (con.geom, con.dist, con.pos)
 

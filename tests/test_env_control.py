@@ -143,10 +143,11 @@ def test_the_lift_raises_the_target_in_phase_free_only():
 
 def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
     """MuJoCo's friction stiffness comes from the env config (part of a run's identity), not
-    from the scene: the model handed to every physics substep carries ``cfg.impratio``."""
+    from the scene: the model handed to every physics substep carries ``cfg.impratio``, on
+    both backends."""
     from mujoco import mjx
 
-    from graspxl_jax.env import grasp_env
+    from graspxl_jax.physics import mjx_backend
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
@@ -156,13 +157,15 @@ def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
         seen.append(float(m.opt.impratio))
         return d
 
-    monkeypatch.setattr(grasp_env.mjx, "step", step)
+    monkeypatch.setattr(mjx_backend.mjx, "step", step)
     data = mjx.make_data(scene.mjx_model)
     for ratio in (1.0, 18.0):
         cfg = default_config("free")
         cfg.impratio = ratio
-        env = make_batched_env(scene, [box_asset()], 1, cfg).env
-        env._physics(scene.mjx_model, data, data)
+        env = make_batched_env(scene, [box_asset()], 1, cfg, backend="mjx").env
+        env.physics.step(scene.mjx_model, data, data.ctrl, hold=False)
+        native = make_batched_env(scene, [box_asset()], 1, cfg, backend="native").env
+        assert [m.opt.impratio for m in native.physics.models] == [ratio]
     assert float(scene.mjx_model.opt.impratio) == 1.0
     assert seen == [1.0, 18.0]  # one trace of the substep scan per env
     assert default_config().impratio > 1.0

@@ -175,7 +175,7 @@ def run(
     breakdown = _breakdown(env, state, steps, repeats, timing_lock) if profile else {}
     dev = jax.devices()[0]
     stats = dev.memory_stats() or {}
-    substeps = env.unwrapped._n_substeps
+    substeps = env.unwrapped.n_substeps
     return dict(
         hand=hand,
         device=str(dev.device_kind),
@@ -234,7 +234,7 @@ def _breakdown(env, state, steps: int, repeats: int, lock: str | None = None) ->
     """
     from mujoco import mjx
 
-    substeps = env.unwrapped._n_substeps
+    substeps = env.unwrapped.n_substeps
     index = jnp.asarray(env.object_index)
 
     def physics(d, index):

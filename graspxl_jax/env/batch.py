@@ -22,6 +22,7 @@ from graspxl_jax.env.config import default_config
 from graspxl_jax.env.grasp_env import GraspEnv
 from graspxl_jax.env.objectives import ObjectData, Objective
 from graspxl_jax.objects.asset import ObjectAsset
+from graspxl_jax.physics import make_physics
 from graspxl_jax.scene.batch import ObjectBatch, build_object_batch
 from graspxl_jax.scene.build import Scene
 
@@ -156,21 +157,26 @@ class WorldBatch(Wrapper):
         return jax.tree.map(lambda x: x[self.object_index], self._objects_k)
 
     def world(self, i: jax.Array):
-        """The ``mjx.Model`` and `ObjectData` of object ``i`` (a scalar, traced or not)."""
+        """The physics handle (MJX: the ``mjx.Model``; native: ``i`` itself) and `ObjectData`
+        of object ``i`` (a scalar, traced or not)."""
+        obj = jax.tree.map(lambda x: x[i], self._objects_k)
+        if self.env.unwrapped.backend == "native":
+            return jnp.asarray(i, jnp.int32), obj
         leaves = [
             x if a is None else x[i]
             for x, a in zip(self._model_leaves, self._model_axes, strict=True)
         ]
-        model = jax.tree.unflatten(self._treedef, leaves)
-        return model, jax.tree.map(lambda x: x[i], self._objects_k)
+        return jax.tree.unflatten(self._treedef, leaves), obj
 
     def _vmapped(self, fn, index: jax.Array, *args) -> State:
         env = self.env.unwrapped
 
         if self._objects_v is not None:  # a `view`: per-world arrays, no gather
+            if env.backend == "native":
+                raise NotImplementedError("WorldBatch.view needs the mjx backend")
 
             def one_view(model, obj, *a):
-                env._mjx_model, env._object = model, obj
+                env._world, env._object = model, obj
                 return fn(*a)
 
             in_axes = (self._batch.in_axes, 0) + (0,) * len(args)
@@ -178,7 +184,7 @@ class WorldBatch(Wrapper):
         else:
 
             def one(i, *a):
-                env._mjx_model, env._object = self.world(i)
+                env._world, env._object = self.world(i)
                 return fn(*a)
 
             state = jax.vmap(one)(index, *args)
@@ -216,13 +222,24 @@ def make_batched_env(
     n_worlds: int,
     config=None,
     assignment: np.ndarray | None = None,
+    backend: str = "mjx",
+    threads: int | None = None,
 ) -> WorldBatch:
-    """A `WorldBatch` of ``n_worlds`` worlds cycling through ``assets`` (or ``assignment``)."""
+    """A `WorldBatch` of ``n_worlds`` worlds cycling through ``assets`` (or ``assignment``).
+
+    Args:
+      scene, assets, n_worlds, config, assignment: as above.
+      backend: the physics, a `graspxl_jax.physics.BACKENDS` name (auto: mjx on a GPU,
+        native MuJoCo otherwise).
+      threads: native backend's threads (None: the usable cores).
+    """
     if assignment is None:
         assignment = np.arange(n_worlds) % len(assets)
     batch = build_object_batch(scene, assets, assignment)
     config = config if config is not None else default_config()
     objects = stack_object_data(batch, assets, config.impratio)
     obj0 = jax.tree.map(lambda x: x[0], objects)
-    env = GraspEnv(batch.scene, obj0, config)
+    n_substeps = max(1, round(config.ctrl_dt / batch.scene.mj_model.opt.timestep))
+    physics = make_physics(backend, batch.scene, assets, config.impratio, n_substeps, threads)
+    env = GraspEnv(batch.scene, obj0, config, physics)
     return WorldBatch(env, batch, objects)

@@ -9,58 +9,14 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import mujoco
 import numpy as np
-from mujoco import mjx
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.env.objectives import ObjectData, Objective
+from graspxl_jax.physics.readout import Readout, StaticMaps, static_maps
 from graspxl_jax.scene.index import SceneIndex
 
-
-class StaticMaps(NamedTuple):
-    """Index arrays built once from the compiled scene (numpy; constants in jitted code).
-
-    Attributes:
-      geom_link: ``(ngeom,)`` link index of each hand geom's body, -1 for other geoms.
-      geom_object: ``(ngeom,)`` True for object piece geoms.
-      fingertip_link: ``(L,)`` True for links that hold a fingertip site.
-      wrist_body: body id of the wrist.
-      wrist_hinge_jnt: ``(3,)`` joint ids of the wrist hinges (for their world axes).
-      pyramidal: contact cone (decides how normal forces are read).
-    """
-
-    geom_link: np.ndarray
-    geom_object: np.ndarray
-    fingertip_link: np.ndarray
-    wrist_body: int
-    wrist_hinge_jnt: tuple[int, int, int]
-    pyramidal: bool
-
-
-def static_maps(model: mujoco.MjModel, index: SceneIndex) -> StaticMaps:
-    """Build `StaticMaps` from the native scene model and its index."""
-    link_of_body = {b: i for i, b in enumerate(index.link_body_ids)}
-    # Geoms on bodies below a link (e.g. a fingertip body without its own link) map to it.
-    geom_link = np.full(model.ngeom, -1, np.int32)
-    for g in index.hand_geom_ids:
-        b = int(model.geom_bodyid[g])
-        while b > 0 and b not in link_of_body:
-            b = int(model.body_parentid[b])
-        geom_link[g] = link_of_body.get(b, 0)
-    geom_object = np.zeros(model.ngeom, bool)
-    geom_object[list(index.piece_geom_ids)] = True
-    tip_bodies = {int(model.site_bodyid[s]) for s in index.fingertip_site_ids}
-    fingertip = np.array([b in tip_bodies for b in index.link_body_ids])
-    wrist_jnt = [int(np.flatnonzero(model.jnt_qposadr == a)[0]) for a in index.wrist_qpos_adr]
-    return StaticMaps(
-        geom_link=geom_link,
-        geom_object=geom_object,
-        fingertip_link=fingertip,
-        wrist_body=int(model.jnt_bodyid[wrist_jnt[0]]),
-        wrist_hinge_jnt=tuple(wrist_jnt[3:]),
-        pyramidal=model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL,
-    )
+__all__ = ["Features", "StaticMaps", "compute_features", "static_maps"]
 
 
 class Features(NamedTuple):
@@ -94,26 +50,27 @@ class Features(NamedTuple):
     unstable: jax.Array  # () 1 on NaN or runaway velocity
 
 
-def _normal_forces(d: mjx.Data, pyramidal: bool) -> jax.Array:
-    """Normal force of every contact slot: ``(C,)`` (0 for inactive slots)."""
-    con = d._impl.contact
-    adr = np.asarray(con.efc_address)
-    dim = np.asarray(con.dim)
-    efc = d._impl.efc_force
-    if pyramidal:
-        rows = np.maximum(2 * (dim - 1), 1)
-        width = int(rows.max()) if rows.size else 1
-        idx = adr[:, None] + np.arange(width)[None]
-        take = np.arange(width)[None] < rows[:, None]
-        f = jnp.where(take, efc[np.clip(idx, 0, max(efc.shape[0] - 1, 0))], 0.0).sum(-1)
-    else:
-        f = efc[np.clip(adr, 0, max(efc.shape[0] - 1, 0))]
-    return jnp.where((adr >= 0) & (con.dist < 0), f, 0.0)
+def _sq_distances(a: jax.Array, p: jax.Array) -> jax.Array:
+    """``(A, N)`` squared distances between ``a`` ``(A, 3)`` and ``p`` ``(N, 3)``, >= 0."""
+    d = (a * a).sum(-1)[:, None] - 2.0 * a @ p.T + (p * p).sum(-1)[None]
+    return jnp.maximum(d, 0.0)
+
+
+def _argmin(d: jax.Array) -> jax.Array:
+    """``argmin`` over the last axis of ``d`` >= 0 ``(A, N)``: ``(A,)``.
+
+    One integer min-reduction instead of XLA's variadic argmin (~3x slower on a CPU): the index
+    is packed into the low mantissa bits of each value, so values within a relative 2^-(23-b)
+    (b = bits of N; 1e-4 for N <= 1024) count as ties, broken by the lowest index.
+    """
+    bits = max(1, int(d.shape[-1] - 1).bit_length())
+    mask = (1 << bits) - 1
+    packed = jax.lax.bitcast_convert_type(d, jnp.int32) & ~mask
+    return (packed | jnp.arange(d.shape[-1], dtype=jnp.int32)).min(-1) & mask
 
 
 def compute_features(
-    m: mjx.Model,
-    d: mjx.Data,
+    r: Readout,
     index: SceneIndex,
     maps: StaticMaps,
     obj: ObjectData,
@@ -123,51 +80,47 @@ def compute_features(
     """Phi(s, T) for one world.
 
     Args:
-      m, d: the world's MJX model and data (after the control step's physics).
+      r: the world's physics readout (after the control step's physics), either backend.
       index: scene indices; maps: static maps of the same scene.
       obj: the world's object data; objective: its objective.
       max_velocity: |qvel| beyond this flags the state unstable.
     """
-    del m
     n_links = len(index.link_body_ids)
-    link_pos = d.xpos[np.asarray(index.link_body_ids)]
-    frame = d.xmat[maps.wrist_body]
-    mid = d.site_xpos[np.asarray(index.midpoint_site_ids)].mean(0)
+    link_pos = r.link_pos
+    frame = r.wrist_mat
+    mid = r.midpoint_sites.mean(0)
 
-    obj_pos = d.xpos[index.object_body_id]
-    obj_quat = d.xquat[index.object_body_id]
-    obj_rot = d.xmat[index.object_body_id]
-    pts = obj.points @ obj_rot.T + obj_pos  # (N, 3) world, current pose
+    obj_pos = r.object_pos
+    obj_quat = r.object_quat
+    obj_rot = r.object_mat
+    # Object points about the object's origin (world axes): distances are taken in this frame,
+    # by |a|^2 - 2 a.p + |p|^2 (a matrix product: ~3x faster than differences on a CPU), whose
+    # float32 rounding stays ~1e-9 m^2 for points within 30 cm of the object.
+    pts = obj.points @ obj_rot.T  # (N, 3)
     graspable = objective.graspable > 0
 
     # Nearest graspable / non-graspable points of every link.
-    dist = jnp.linalg.norm(link_pos[:, None] - pts[None], axis=-1)  # (L, N)
+    link_rel = link_pos - obj_pos
+    dist = _sq_distances(link_rel, pts)  # (L, N)
     big = 1e3
-    near_g = jnp.argmin(jnp.where(graspable[None], dist, big), axis=1)
-    near_n = jnp.argmin(jnp.where(~graspable[None], dist, big), axis=1)
+    near_g = _argmin(jnp.where(graspable[None], dist, big))
+    near_n = _argmin(jnp.where(~graspable[None], dist, big))
     has_n = (~graspable).any()
-    to_g = pts[near_g] - link_pos
-    to_n = jnp.where(has_n, pts[near_n] - link_pos, 0.0)
+    to_g = pts[near_g] - link_rel
+    to_n = jnp.where(has_n, pts[near_n] - link_rel, 0.0)
 
-    # Contacts: hand-object (labelled by the nearest object point), object-table.
-    con = d._impl.contact
-    g1, g2 = con.geom[:, 0], con.geom[:, 1]
-    active = con.dist < 0
-    geom_link, geom_object = jnp.asarray(maps.geom_link), jnp.asarray(maps.geom_object)
-    link1, link2 = geom_link[g1], geom_link[g2]
-    obj1, obj2 = geom_object[g1], geom_object[g2]
-    link = jnp.where(link1 >= 0, link1, link2)
-    hand_obj = active & (((link1 >= 0) & obj2) | ((link2 >= 0) & obj1))
-    cdist = jnp.linalg.norm(con.pos[:, None] - pts[None], axis=-1)  # (C, N)
-    label = graspable[jnp.argmin(cdist, axis=1)]
-    force = _normal_forces(d, maps.pyramidal)
-    seg = jnp.where(hand_obj, link, n_links)  # inactive contacts go to a dump segment
+    # Hand-object contacts, labelled graspable when the nearest object point is.
+    hand_obj = r.contact_link >= 0
+    cdist = _sq_distances(r.contact_pos - obj_pos, pts)  # (C, N)
+    label = jnp.where(graspable[None], cdist, big).min(1) <= jnp.where(
+        graspable[None], big, cdist
+    ).min(1)
+    force = r.contact_force
+    seg = jnp.where(hand_obj, r.contact_link, n_links)  # other slots go to a dump segment
     cg = jax.ops.segment_sum((hand_obj & label).astype(jnp.float32), seg, n_links + 1)[:-1]
     cn = jax.ops.segment_sum((hand_obj & ~label).astype(jnp.float32), seg, n_links + 1)[:-1]
     fg = jax.ops.segment_sum(jnp.where(label, force, 0.0), seg, n_links + 1)[:-1]
     fn = jax.ops.segment_sum(jnp.where(label, 0.0, force), seg, n_links + 1)[:-1]
-    table = index.table_geom_id
-    obj_table = active & (((g1 == table) & obj2) | ((g2 == table) & obj1))
 
     # Objective errors.
     target_frame = rot.heading_roll_frame(objective.heading, objective.roll)
@@ -176,13 +129,13 @@ def compute_features(
     roll = rot.roll_about(objective.heading, frame[:, 1])
     target_roll = rot.roll_about(objective.heading, target_frame[:, 1])
 
-    qvel = d.qvel
-    unstable = ~(jnp.isfinite(d.qpos).all() & jnp.isfinite(qvel).all())
+    qvel = r.qvel
+    unstable = ~(jnp.isfinite(r.qpos).all() & jnp.isfinite(qvel).all())
     unstable |= jnp.abs(qvel).max() > max_velocity
     adr = index.object_dof_adr
     return Features(
-        finger_q=d.qpos[np.asarray(index.finger_qpos_adr)],
-        tracking_error=d.ctrl - d.actuator_length,
+        finger_q=r.qpos[np.asarray(index.finger_qpos_adr)],
+        tracking_error=r.ctrl - r.actuator_length,
         wrist_vel=qvel[np.asarray(index.wrist_dof_adr)],
         object_pos=obj_pos,
         object_quat=obj_quat,
@@ -203,6 +156,6 @@ def compute_features(
         midpoint_error=objective.midpoint - mid,
         lift=obj_pos[2] - obj.rest_pos[2],
         displacement=jnp.linalg.norm(obj_pos - obj.rest_pos),
-        table_contact=obj_table.any().astype(jnp.float32),
+        table_contact=r.table_contact,
         unstable=unstable.astype(jnp.float32),
     )

@@ -4,8 +4,10 @@
 objective)`` takes a user's. ``step(state, action) -> State`` applies residual PD targets plus
 the objective-driven wrist and finger guidance for one 10 ms control step (2 physics steps of
 5 ms).
-The env reads ``self._mjx_model`` and ``self._object`` on every call: `WorldBatch` swaps them
-per world so that different worlds hold different objects.
+The physics is a backend (`graspxl_jax.physics`: MJX or native MuJoCo) the env never looks
+inside: it reads one `Readout` per step. The env reads ``self._world`` (the backend's handle of
+the world's model) and ``self._object`` on every call: `WorldBatch` swaps them per world so
+that different worlds hold different objects.
 """
 
 from __future__ import annotations
@@ -15,14 +17,14 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from brax.envs.base import Env, State
-from mujoco import mjx
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.env.config import default_config
-from graspxl_jax.env.features import Features, compute_features, static_maps
+from graspxl_jax.env.features import Features, compute_features
 from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
 from graspxl_jax.env.rewards import anatomy_cost, reward_terms
 from graspxl_jax.hands.spec import HAND_PREFIX
+from graspxl_jax.physics import MjxPhysics, Readout, static_maps
 from graspxl_jax.scene.build import Scene
 
 
@@ -151,23 +153,28 @@ class GraspEnv(Env):
     """Grasp one object following one objective, in one world.
 
     Args:
-      scene: the compiled scene (hand, table, object slot); its ``mjx_model`` is the template.
+      scene: the compiled scene (hand, table, object slot).
       obj: the default world's `ObjectData` (`WorldBatch` swaps it per world).
       config: `default_config` (or overrides).
+      physics: a backend (`graspxl_jax.physics.make_physics`, stepping ``ctrl_dt`` per call);
+        None: MJX on ``scene``'s own model.
     """
 
-    def __init__(self, scene: Scene, obj: ObjectData, config=None):
+    def __init__(self, scene: Scene, obj: ObjectData, config=None, physics=None):
         self._scene = scene
         self._index = scene.index
         self._cfg = config if config is not None else default_config()
         frame = self._cfg.wrist_action_frame
         if frame not in ("hand", "world"):
             raise ValueError(f"wrist_action_frame must be 'hand' or 'world', got {frame!r}")
-        self._mjx_model = scene.mjx_model
-        self._object = obj
         m = scene.mj_model
-        self._maps = static_maps(m, self._index)
         self._n_substeps = max(1, round(self._cfg.ctrl_dt / m.opt.timestep))
+        if physics is None:
+            physics = MjxPhysics(scene, self._cfg.impratio, self._n_substeps)
+        self._physics = physics
+        self._world = physics.default_world
+        self._object = obj
+        self._maps = static_maps(m, self._index)
         self._qpos0, self._ctrl0, self._mid_local = open_pose(scene)
         idx = self._index
         self._wrist_act = np.asarray(idx.wrist_actuator_ids)
@@ -198,7 +205,17 @@ class GraspEnv(Env):
 
     @property
     def backend(self) -> str:
-        return "mjx"
+        """The physics backend: ``"mjx"`` or ``"native"``."""
+        return self._physics.name
+
+    @property
+    def physics(self):
+        return self._physics
+
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control step."""
+        return self._n_substeps
 
     @property
     def config(self):
@@ -222,17 +239,14 @@ class GraspEnv(Env):
     def reset_to(self, rng: jax.Array, objective: Objective) -> State:
         """Start an episode for a given objective: wrist 30 cm back along the heading, open
         pose, object at rest."""
-        m, obj, idx = self._mjx_model, self._object, self._index
+        obj, idx = self._object, self._index
         wrist = wrist_pose(objective, self._mid_local, self._cfg.start_distance)
         qpos = jnp.asarray(self._qpos0).at[np.asarray(idx.wrist_qpos_adr)].set(wrist)
         o = idx.object_qpos_adr
         qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)
         ctrl = jnp.asarray(self._ctrl0).at[self._wrist_act].set(wrist)
-        data = mjx.make_data(m).replace(qpos=qpos, ctrl=ctrl)
-        # Positions only (no collision, no dynamics): the hand starts 30 cm away, so there are
-        # no hand contacts to read, and the first step runs the full pipeline anyway. This
-        # keeps a second copy of the collision and solver code out of the reset's compile.
-        data = mjx.transmission(m, mjx.tendon(m, mjx.com_pos(m, mjx.kinematics(m, data))))
+        # The hand starts 30 cm away: no hand contacts to read yet.
+        data = self._physics.init(self._world, qpos, ctrl)
         info = dict(
             objective=objective,
             targets=ctrl,
@@ -241,7 +255,7 @@ class GraspEnv(Env):
             t=jnp.zeros((), jnp.int32),
             rng=rng,
         )
-        f = self._features(data, objective)
+        f = self._features(self._physics.readout(data), objective)
         obs = self._observe(f, jnp.zeros(()), jnp.zeros(()))
         reward, terms = self._reward(f, jnp.zeros(3))
         metrics = self._metrics(f, terms)
@@ -250,7 +264,8 @@ class GraspEnv(Env):
     def step(self, state: State, action: jax.Array) -> State:
         """One control step: residual targets + guidance, the physics substeps, features, reward."""
         cfg, idx, info = self._cfg, self._index, state.info
-        m, data = self._mjx_model, state.pipeline_state
+        data = state.pipeline_state
+        r = self._physics.readout(data)
         a = jnp.clip(action, -1.0, 1.0)
         objective = info["objective"]
         t = info["t"] + 1
@@ -263,7 +278,7 @@ class GraspEnv(Env):
 
         # Fingers: the guidance's reference plus the accumulated residual (its excess over the
         # range dropped, so that it never winds up).
-        mid = data.site_xpos[np.asarray(idx.midpoint_site_ids)].mean(0)
+        mid = r.midpoint_sites.mean(0)
         ref, closing = self._finger_guidance(info, mid, goal, t)
         fa = a[self._finger_act]
         lo, hi = self._finger_range[:, 0], self._finger_range[:, 1]
@@ -274,22 +289,22 @@ class GraspEnv(Env):
         # action offsets the settled midpoint by action x std; the original's scheme), its
         # translation in the hand frame (`wrist_action_frame`) or the slides' own. Without
         # guidance (ablation) the lift still raises the target, by its per-step increment.
-        wrist_q = data.qpos[np.asarray(idx.wrist_qpos_adr)]
+        wrist_q = r.qpos[np.asarray(idx.wrist_qpos_adr)]
         residual = a[self._wrist_act] * cfg.action_std_wrist
         if cfg.wrist_action_frame == "hand":  # the frame of the observation's vectors
-            residual = residual.at[:3].set(data.xmat[self._maps.wrist_body] @ residual[:3])
+            residual = residual.at[:3].set(r.wrist_mat @ residual[:3])
         wrist = wrist_q + residual
         if cfg.guidance:
-            palm_normal = data.xmat[self._maps.wrist_body][:, 0]  # the hand frame's x
-            wrist = wrist + self._guidance(data, mid, goal)
+            palm_normal = r.wrist_mat[:, 0]  # the hand frame's x
+            wrist = wrist + self._guidance(r, mid, goal)
             wrist = wrist.at[:3].add(cfg.guidance_press * palm_normal)
         else:
             wrist = wrist.at[2].add(lift_step)
         wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])
-        ctrl = data.ctrl.at[self._finger_act].set(finger).at[self._wrist_act].set(wrist)
+        ctrl = r.ctrl.at[self._finger_act].set(finger).at[self._wrist_act].set(wrist)
 
-        data = self._physics(m, data.replace(ctrl=ctrl), state.pipeline_state)
-        f = self._features(data, goal)
+        data = self._physics.step(self._world, data, ctrl, hold=cfg.phase == "fixed")
+        f = self._features(self._physics.readout(data), goal)
         reward, terms = self._reward(f, up * lift_step / cfg.ctrl_dt)
         unstable = f.unstable > 0
         displaced = (cfg.phase == "free") & (f.displacement > cfg.displacement_limit)
@@ -313,25 +328,6 @@ class GraspEnv(Env):
         t0 = cfg.grasp_steps + cfg.hold_steps
         return cfg.lift_height * jnp.clip((t - t0) / cfg.lift_steps, 0.0, 1.0)
 
-    def _physics(self, m: mjx.Model, data: mjx.Data, start: mjx.Data) -> mjx.Data:
-        """``n_substeps`` MJX steps at the config's ``impratio``; in phase `fixed` the object is
-        held at its start pose."""
-        o, v = self._index.object_qpos_adr, self._index.object_dof_adr
-        hold = self._cfg.phase == "fixed"
-        m = m.tree_replace({"opt.impratio": jnp.asarray(self._cfg.impratio, jnp.float32)})
-        obj_q = start.qpos[o : o + 7]
-
-        def sub(d, _):
-            d = mjx.step(m, d)
-            if hold:
-                d = d.replace(
-                    qpos=d.qpos.at[o : o + 7].set(obj_q), qvel=d.qvel.at[v : v + 6].set(0)
-                )
-            return d, None
-
-        data, _ = jax.lax.scan(sub, data, None, length=self._n_substeps)
-        return data
-
     def _finger_guidance(
         self, info: dict, mid: jax.Array, goal: Objective, t: jax.Array
     ) -> tuple[jax.Array, jax.Array]:
@@ -352,7 +348,7 @@ class GraspEnv(Env):
         step = cfg.finger_guidance_step * closing * self._finger_moving
         return ref + jnp.clip(self._finger_closed - ref, -step, step), closing
 
-    def _guidance(self, data: mjx.Data, mid: jax.Array, goal: Objective) -> jax.Array:
+    def _guidance(self, r: Readout, mid: jax.Array, goal: Objective) -> jax.Array:
         """Wrist PD-target bias toward the objective: ``(6,)`` (slides, hinges).
 
         Translation: target minus the current midpoint ``mid`` ``(3,)`` (the slides are
@@ -363,18 +359,17 @@ class GraspEnv(Env):
         cfg = self._cfg
         dpos = goal.midpoint - mid
         dpos = dpos * jnp.minimum(1.0, cfg.guidance_pos_step / (jnp.linalg.norm(dpos) + 1e-9))
-        frame = data.xmat[self._maps.wrist_body]
+        frame = r.wrist_mat
         target = rot.heading_roll_frame(goal.heading, goal.roll)
         err = rot.mat_to_rotvec(target @ frame.T)  # world frame
-        axes = data.xaxis[np.asarray(self._maps.wrist_hinge_jnt)].T  # (3, 3) columns
+        axes = r.hinge_axes.T  # (3, 3) columns
         dq = jnp.linalg.solve(axes.T @ axes + 1e-3 * jnp.eye(3), axes.T @ err)
         dq = dq * jnp.minimum(1.0, cfg.guidance_rot_step / (jnp.linalg.norm(dq) + 1e-9))
         return jnp.concatenate([dpos, dq])
 
-    def _features(self, data: mjx.Data, objective: Objective) -> Features:
+    def _features(self, r: Readout, objective: Objective) -> Features:
         return compute_features(
-            self._mjx_model,
-            data,
+            r,
             self._index,
             self._maps,
             self._object,

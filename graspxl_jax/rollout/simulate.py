@@ -54,21 +54,21 @@ def frame_of(env: WorldBatch, state: State, action: jax.Array) -> dict[str, jax.
       ``contact_non_graspable`` ``(N, L)`` 0/1, ``force_graspable`` / ``force_non_graspable``
       ``(N, L)`` N, ``reward (N,)`` and every key of `FRAME_METRICS` ``(N,)``.
     """
-    scene = env.unwrapped.scene
-    idx, maps = scene.index, static_maps(scene.mj_model, scene.index)
-    max_vel = env.unwrapped.config.max_velocity
-    d = state.pipeline_state
+    base = env.unwrapped
+    idx, maps = base.scene.index, static_maps(base.scene.mj_model, base.scene.index)
+    max_vel = base.config.max_velocity
+    r = jax.vmap(base.physics.readout)(state.pipeline_state)
 
-    def features(data, obj, objective):
-        return compute_features(None, data, idx, maps, obj, objective, max_vel)
+    def features(readout, obj, objective):
+        return compute_features(readout, idx, maps, obj, objective, max_vel)
 
-    f = jax.vmap(features)(d, env.objects, state.info["objective"])
+    f = jax.vmap(features)(r, env.objects, state.info["objective"])
     out = dict(
-        qpos=d.qpos,
-        ctrl=d.ctrl,
+        qpos=r.qpos,
+        ctrl=r.ctrl,
         action=action,
-        wrist_pos=d.xpos[:, maps.wrist_body],
-        wrist_quat=d.xquat[:, maps.wrist_body],
+        wrist_pos=r.wrist_pos,
+        wrist_quat=r.wrist_quat,
         object_pos=f.object_pos,
         object_quat=f.object_quat,
         midpoint=f.midpoint,

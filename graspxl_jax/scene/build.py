@@ -272,16 +272,31 @@ def _fill_object(spec: mujoco.MjSpec, asset: ObjectAsset | None, config: SceneCo
         geom.rgba = [0.3, 0.5, 0.8, 1.0] if used else [0.0, 0.0, 0.0, 0.0]
 
 
-def _compile(
-    hand: HandSpec, config: SceneConfig, template: mujoco.MjSpec, asset: ObjectAsset | None
-) -> Scene:
+def compile_object_model(
+    scene_or_template: Scene | mujoco.MjSpec,
+    config: SceneConfig,
+    asset: ObjectAsset | None,
+) -> mujoco.MjModel:
+    """Compile a copy of an assembled spec (a `Scene`'s, or one extended from it, e.g. with
+    the native backend's sensors) with ``asset`` (None: the placeholder) in the object slot.
+
+    Raises:
+      SceneError: the asset does not fit the slot, or MuJoCo refuses the model.
+    """
+    template = scene_or_template.spec if isinstance(scene_or_template, Scene) else scene_or_template
     spec = template.copy()
     _fill_object(spec, asset, config)
     try:
-        m = spec.compile()
+        return spec.compile()
     except ValueError as e:
         name = asset.name if asset else "placeholder"
         raise SceneError(f"MuJoCo cannot compile the scene with object {name!r}: {e}") from e
+
+
+def _compile(
+    hand: HandSpec, config: SceneConfig, template: mujoco.MjSpec, asset: ObjectAsset | None
+) -> Scene:
+    m = compile_object_model(template, config, asset)
     return Scene(
         hand=hand,
         config=config,

@@ -1,5 +1,6 @@
 """``python -m graspxl_jax.train --hand H [--objects SRC...] [--steps N] [--set k=v ...]
-[--resume DIR] [--out DIR]``: run the curriculum (phase `fixed`, then `free`) with Brax PPO.
+[--resume DIR] [--out DIR] [--backend auto|native|mjx] [--threads N]``: run the curriculum
+(phase `fixed`, then `free`) with Brax PPO.
 
 Checkpoints go to ``--out`` (default ``runs/<hand>-<time>``) every chunk; ``--resume DIR``
 continues a run from its latest complete checkpoint with its own settings (any ``--hand``,
@@ -15,6 +16,7 @@ import sys
 import time
 
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="wall-time budget: stop between chunks (resumable) rather than run past it",
     )
+    add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -94,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
             resume=bool(args.resume),
             progress=not args.no_progress,
             max_seconds=None if args.max_minutes is None else 60 * args.max_minutes,
+            backend=args.backend,
+            threads=args.threads,
         )
     except GraspXLError as e:
         print(f"error: {e}", file=sys.stderr)

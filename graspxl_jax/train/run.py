@@ -23,6 +23,7 @@ from graspxl_jax.env import make_batched_env
 from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
 from graspxl_jax.hands import HandSpec, hand_id, hand_spec
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
+from graspxl_jax.physics import resolve_backend
 from graspxl_jax.provenance import machine_record
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train import checkpoint as ckpt
@@ -228,6 +229,8 @@ def train(
     resume: bool = False,
     progress: bool = True,
     max_seconds: float | None = None,
+    backend: str = "auto",
+    threads: int | None = None,
 ) -> dict:
     """Run the curriculum into ``run_dir``, or continue it there.
 
@@ -241,6 +244,9 @@ def train(
       max_seconds: wall-time budget: no chunk is started that would, at the pace of the
         chunks before it (`out_of_time`), end past it (the run stops between chunks,
         resumable; the first chunk always runs).
+      backend: the physics (`graspxl_jax.physics.BACKENDS`; auto: mjx on a GPU, else native).
+        Not part of the run's identity: a run resumes on either; each chunk records its own.
+      threads: native backend's threads (None: the usable cores).
 
     Returns:
       The run manifest (also ``run_dir/manifest.json``); ``steps_done < total_steps`` when
@@ -250,6 +256,7 @@ def train(
       CheckpointError: resuming a missing, corrupt or mismatched run, or starting over one.
     """
     ensure_device_put_replicated()
+    backend = resolve_backend(backend)
     run_dir = pathlib.Path(run_dir).absolute()  # orbax wants absolute paths
     spec = resolve_hand(cfg.hand)
     chunks = plan_chunks(cfg)
@@ -295,7 +302,9 @@ def train(
             chunk_start, compile_start = time.monotonic(), clock.seconds
             env_cfg = env_config(cfg, chunk.phase)
             if env_phase != chunk.phase:
-                env = make_batched_env(scene, assets, cfg.ppo.num_envs, env_cfg)
+                env = make_batched_env(
+                    scene, assets, cfg.ppo.num_envs, env_cfg, backend=backend, threads=threads
+                )
                 env_phase = chunk.phase
             if params is None and chunk.index > 0:
                 template = ckpt.params_template(cfg.network, env.observation_size, env.action_size)
@@ -332,6 +341,8 @@ def train(
                 # compiling, and where it ran: what docs/training.md's device minutes sum.
                 seconds=round(time.monotonic() - chunk_start, 1),
                 compile_seconds=round(clock.seconds - compile_start, 1),
+                backend=backend,
+                threads=getattr(env.unwrapped.physics, "threads", None),
                 machine=machine_record(),
             )
             path = ckpt.commit_chunk(run_dir, tmp, chunk.end, chunk_manifest)

@@ -190,8 +190,7 @@ def native_models(scene: Scene, assets: Sequence[ObjectAsset | None], impratio: 
     instability flag, as on MJX) instead of a silent jump back to the model's qpos0.
 
     Raises:
-      SceneError: an object that does not fit the slot, or whose compiled model's sizes
-        differ from the first object's (rollout steps all worlds with one size signature).
+      SceneError: an object that does not fit the slot.
     """
     template = scene.spec.copy()
     _add_sensors(template, scene)
@@ -200,13 +199,6 @@ def native_models(scene: Scene, assets: Sequence[ObjectAsset | None], impratio: 
         m = compile_object_model(template, scene.config, asset)
         m.opt.impratio = float(impratio)
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-        if models and _signature(m) != _signature(models[0]):
-            names = [a.name if a else "placeholder" for a in (assets[0], asset)]
-            raise SceneError(
-                f"objects {names[0]!r} and {names[1]!r} compile to native models of different "
-                f"sizes {_signature(models[0])} vs {_signature(m)} (state, nq, nv, nu, "
-                "nsensordata, ngeom, nmesh); they cannot share one rollout"
-            )
         models.append(m)
     return models
 
@@ -244,6 +236,8 @@ class NativePhysics:
 
     Raises:
       ValueError: ``threads`` < 1.
+      SceneError: models whose sizes differ (rollout steps all worlds with one size
+        signature; objects compiled into one scene's slot always share it).
     """
 
     name = "native"
@@ -262,6 +256,13 @@ class NativePhysics:
         self._index = scene.index
         self._models = list(models)
         m = self._models[0]
+        for k, other in enumerate(self._models[1:], start=1):
+            if _signature(other) != _signature(m):
+                raise SceneError(
+                    f"native models 0 and {k} have different sizes {_signature(m)} vs "
+                    f"{_signature(other)} (state, nq, nv, nu, nsensordata, ngeom, nmesh): "
+                    "they cannot share one rollout; build them from one scene"
+                )
         self._layout = _layout(m, scene)
         self._n_substeps = int(n_substeps)
         self._nstate = mujoco.mj_stateSize(m, _FULL)

@@ -1,0 +1,279 @@
+"""The native MuJoCo backend: against MuJoCo itself, against MJX, and its contract.
+
+Oracles (tolerances and why):
+- native env step vs a plain ``mj_step`` loop on the same model, state and PD targets: the
+  same C code in float64; they differ only by the solver's warm start at each control step's
+  first substep (rollout takes one and returns none, so the backend carries an estimate;
+  MuJoCo keeps whichever start costs less), i.e. by the solver's convergence: 1e-6 on qpos over
+  20 steps of the hand in free air with the object resting on the table.
+- native readout vs ``mj_forward`` at a state with the hand pushed into the object: sensors are
+  float32 copies of the same numbers, so poses within 2e-5 (float32 of ~0.6 m) and per-link
+  contact flags exact; normal forces within 1e-3 relative (float32).
+- native vs MJX, the same scene, start and actions, hand in free air: MJX steps in float32, so
+  1e-4 m / rad on the hand's joints after two control steps (each 2 substeps of 5 ms).
+"""
+
+import mujoco
+import numpy as np
+import pytest
+from helpers import ORACLE_HAND, _oracle_assets, box_asset, capsule_asset, rollout
+
+from graspxl_jax.env import default_config, make_batched_env, static_maps
+from graspxl_jax.errors import GraspXLError, SceneError
+from graspxl_jax.physics import NativePhysics, native_models, resolve_backend
+from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.train.run import resolve_hand
+
+pytestmark = pytest.mark.xdist_group(f"env-{ORACLE_HAND}")  # shares the MJX oracle's compile
+
+T = 20  # control steps of the native runs
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    hand = resolve_hand("test_train_learning:TINY_HAND")
+    return hand, build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+
+
+def _env(scene, assets, n_worlds, threads=1, phase="free", assignment=None):
+    cfg = default_config(phase)
+    return make_batched_env(
+        scene, assets, n_worlds, cfg, assignment, backend="native", threads=threads
+    )
+
+
+@pytest.fixture(scope="module")
+def native_runs(tiny):
+    """One jitted T-step run per (threads, neighbours): qpos (T, N, nq) and the final state."""
+    import jax
+    import jax.numpy as jnp
+
+    _, scene = tiny
+    assets = [box_asset("a"), box_asset("b", (0.02, 0.04, 0.03)), capsule_asset("c")]
+    rng = np.random.default_rng(0)
+    out = {}
+    for key, threads, assignment in (
+        ("t1", 1, [0, 1, 0, 1]),
+        ("t2", 2, [0, 1, 0, 1]),
+        ("other", 2, [0, 2, 0, 2]),  # worlds 1, 3 hold another object
+    ):
+        env = _env(scene, assets, 4, threads, assignment=np.array(assignment))
+        actions = jnp.asarray(rng.uniform(-1, 1, (T, 4, env.action_size)), jnp.float32)
+        rng = np.random.default_rng(0)  # the same actions for every run
+
+        def run(s, a, env=env):
+            def body(s, x):
+                s = env.step(s, x)
+                return s, s.pipeline_state.qpos
+
+            return jax.lax.scan(body, s, a)
+
+        run = jax.jit(run)
+        s0 = jax.jit(env.reset)(jax.random.PRNGKey(0))
+        final, qpos = run(s0, actions)
+        out[key] = dict(
+            env=env, run=run, s0=s0, actions=actions, final=final, qpos=np.asarray(qpos)
+        )
+    return out
+
+
+def test_backend_names_and_threads_are_checked(tiny):
+    _, scene = tiny
+    assert resolve_backend("native") == "native" and resolve_backend("mjx") == "mjx"
+    assert resolve_backend("auto") == "native"  # no GPU in the test run
+    with pytest.raises(GraspXLError, match="backend must be one of"):
+        resolve_backend("gpu")
+    models = native_models(scene, [box_asset()], 10.0)
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        NativePhysics(scene, models, 2, threads=0)
+
+
+def test_models_of_different_sizes_are_refused(tiny):
+    hand, scene = tiny
+    bigger = build_scene(hand, hand.build(), SceneConfig(n_pieces=2))
+    models = native_models(scene, [box_asset()], 10.0) + native_models(bigger, [box_asset()], 10.0)
+    with pytest.raises(SceneError, match="different sizes"):
+        NativePhysics(scene, models, 2)
+
+
+def test_threads_do_not_change_the_trajectory(native_runs):
+    np.testing.assert_array_equal(native_runs["t1"]["qpos"], native_runs["t2"]["qpos"])
+    assert np.abs(np.diff(native_runs["t1"]["qpos"], axis=0)).max() > 1e-4  # it moved
+
+
+def test_worlds_are_isolated(native_runs):
+    """Worlds 0 and 2 hold the same object in both batches; their neighbours' objects differ."""
+    same, other = native_runs["t2"]["qpos"], native_runs["other"]["qpos"]
+    np.testing.assert_array_equal(same[:, [0, 2]], other[:, [0, 2]])
+    assert np.abs(same[:, 1] - other[:, 1]).max() > 0  # the neighbours did differ
+
+
+def test_a_resumed_trajectory_is_the_uninterrupted_one(native_runs):
+    """The State carries the float64 physics state and the warm start: stopping after 10 steps
+    and continuing from the saved State gives the same bits."""
+    import jax
+
+    r = native_runs["t2"]
+    half, _ = r["run"](r["s0"], r["actions"][: T // 2])
+    saved = jax.tree.map(np.asarray, half)  # a round trip through the host, as a checkpoint
+    _, rest = r["run"](jax.tree.map(jax.numpy.asarray, saved), r["actions"][T // 2 :])
+    np.testing.assert_array_equal(np.asarray(rest), r["qpos"][T // 2 :])
+
+
+def test_native_step_matches_mj_step(native_runs):
+    """The env's physics is MuJoCo's own step: replaying the env's PD targets through a plain
+    ``mj_step`` loop from the same start reproduces its trajectory."""
+    r = native_runs["t1"]
+    env, physics = r["env"], r["env"].unwrapped.physics
+    import jax
+
+    # The PD targets the env applied at each step: re-run the steps and read ctrl.
+    def ctrl_of(s, a):
+        def body(s, x):
+            s = env.step(s, x)
+            return s, s.pipeline_state.ctrl
+
+        return jax.lax.scan(body, s, a)[1]
+
+    ctrl = np.asarray(jax.jit(ctrl_of)(r["s0"], r["actions"]), np.float64)
+    state0 = np.asarray(r["s0"].pipeline_state.state).view(np.float64)
+    for w in range(env.n_worlds):
+        m = physics.models[env.object_index[w]]
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state0[w], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        for t in range(T):
+            d.ctrl[:] = ctrl[t, w]
+            for _ in range(env.unwrapped.n_substeps):
+                mujoco.mj_step(m, d)
+            np.testing.assert_allclose(d.qpos, r["qpos"][t, w], atol=1e-6, err_msg=f"{w} {t}")
+
+
+def test_phase_fixed_holds_the_object_on_native(tiny):
+    """Phase `fixed`: the hand closes on the object under the guidance, the object stays put."""
+    import jax
+    import jax.numpy as jnp
+
+    _, scene = tiny
+    env = _env(scene, [box_asset()], 2, phase="fixed")
+
+    def run(s):
+        def body(s, _):
+            s = env.step(s, jnp.zeros((2, env.action_size)))
+            return s, (s.metrics["n_contacts"], s.metrics["lift"], s.pipeline_state.qpos)
+
+        return jax.lax.scan(body, s, None, length=100)[1]
+
+    s0 = jax.jit(env.reset)(jax.random.PRNGKey(1))
+    contacts, lift, qpos = jax.tree.map(np.asarray, jax.jit(run)(s0))
+    assert contacts.max() > 0  # the hand touched it
+    o = scene.index.object_qpos_adr
+    np.testing.assert_array_equal(
+        qpos[:, :, o : o + 7], np.broadcast_to(qpos[:1, :, o : o + 7], qpos[:, :, o : o + 7].shape)
+    )
+    assert np.abs(lift).max() < 1e-6
+
+
+# ---------------------------------------------------------------- against MJX and mj_forward
+@pytest.fixture(scope="module")
+def oracle():
+    """The MJX oracle run (shared with test_env_features) and a native env of the same worlds."""
+    r = rollout(ORACLE_HAND)
+    cfg = default_config()
+    cfg.impratio = 1.0  # the oracle's (see helpers.Rollout)
+    native = make_batched_env(r.scene, _oracle_assets(), 2, cfg, backend="native", threads=1)
+    return r, native
+
+
+def _native_readout(native, w, qpos, qvel, ctrl):
+    """The native backend's readout and features of world ``w`` at a given state, after a
+    forward pass (the sensors the step returns), and the MjData it came from."""
+    import jax.numpy as jnp
+
+    from graspxl_jax.physics.native import NativeData
+
+    physics = native.unwrapped.physics
+    m = physics.models[native.object_index[w]]
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, ctrl
+    mujoco.mj_forward(m, d)
+    state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    data = NativeData(
+        state=jnp.asarray(state.view(np.uint32)),
+        warmstart=jnp.zeros(2 * m.nv, jnp.uint32),
+        qpos=jnp.asarray(d.qpos, jnp.float32),
+        qvel=jnp.asarray(d.qvel, jnp.float32),
+        ctrl=jnp.asarray(d.ctrl, jnp.float32),
+        sensordata=jnp.asarray(d.sensordata, jnp.float32),
+    )
+    return physics.readout(data), m, d
+
+
+@pytest.mark.parametrize("w", [0, 1])
+def test_native_readout_matches_mj_forward(oracle, w):
+    from graspxl_jax.env import compute_features
+
+    r, native = oracle
+    idx = r.scene.index
+    maps = static_maps(r.scene.mj_model, idx)
+    nq, nv = r.scene.mj_model.nq, r.scene.mj_model.nv
+    qpos, ctrl = r.probe_qpos[w].astype(np.float64), r.probe_ctrl[w].astype(np.float64)
+    ro, m, d = _native_readout(native, w, qpos, np.zeros(nv), ctrl)
+    assert m.nq == nq
+    np.testing.assert_allclose(ro.link_pos, d.xpos[list(idx.link_body_ids)], atol=2e-5)
+    np.testing.assert_allclose(ro.wrist_mat, d.xmat[maps.wrist_body].reshape(3, 3), atol=2e-5)
+    np.testing.assert_allclose(ro.hinge_axes, d.xaxis[list(maps.wrist_hinge_jnt)], atol=2e-5)
+    np.testing.assert_allclose(
+        ro.midpoint_sites, d.site_xpos[list(idx.midpoint_site_ids)], atol=2e-5
+    )
+    np.testing.assert_allclose(ro.object_pos, d.xpos[idx.object_body_id], atol=2e-5)
+    np.testing.assert_allclose(ro.actuator_length, d.actuator_length, atol=2e-5)
+
+    # Per-link contact flags and normal forces, against MuJoCo's own contact list.
+    objective = type(r.out["objective"])(*[x[w] for x in r.out["objective"]])
+    objective = objective._replace(graspable=r.graspable[w])
+    obj = type(native.objects)(*[x[w] for x in native.objects])
+    f = compute_features(ro, idx, maps, obj, objective, 100.0)
+    n_links = len(idx.link_body_ids)
+    ob = idx.object_body_id
+    pts = np.asarray(obj.points) @ d.xmat[ob].reshape(3, 3).T + d.xpos[ob]
+    label = r.graspable[w] > 0
+    flags, forces = np.zeros((2, n_links)), np.zeros((2, n_links))
+    for i in range(d.ncon):
+        c = d.contact[i]
+        l1, l2 = maps.geom_link[c.geom]
+        if c.dist >= 0 or not (
+            (l1 >= 0 and maps.geom_object[c.geom[1]]) or (l2 >= 0 and maps.geom_object[c.geom[0]])
+        ):
+            continue
+        wrench = np.zeros(6)
+        mujoco.mj_contactForce(m, d, i, wrench)
+        row = 0 if label[np.linalg.norm(pts - c.pos, axis=1).argmin()] else 1
+        flags[row, max(l1, l2)] = 1.0
+        forces[row, max(l1, l2)] += wrench[0]
+    assert flags.sum() > 0, "the probe must touch the object"
+    np.testing.assert_array_equal(f.contact_graspable, flags[0])
+    np.testing.assert_array_equal(f.contact_non_graspable, flags[1])
+    np.testing.assert_allclose(f.force_graspable, forces[0], rtol=1e-3, atol=1e-5)
+    np.testing.assert_allclose(f.force_non_graspable, forces[1], rtol=1e-3, atol=1e-5)
+    assert f.table_contact == 1.0
+
+
+def test_backends_agree_in_free_air(oracle):
+    """Same worlds, reset key and actions on MJX (the oracle's run) and native: the hand's
+    joints after two control steps (it starts 30 cm from the object) agree within 1e-4."""
+    import jax
+
+    r, native = oracle
+    s = jax.jit(native.reset)(r.key)
+    np.testing.assert_allclose(
+        np.asarray(s.obs), r.out["reset_obs"], atol=1e-4, err_msg="reset observation"
+    )
+    step = jax.jit(native.step)
+    hand = np.r_[r.scene.index.wrist_qpos_adr, r.scene.index.finger_qpos_adr]
+    for t in range(2):  # steps 0 and 1: no poison yet
+        s = step(s, jax.numpy.asarray(r.actions[t]))
+        got, want = np.asarray(s.pipeline_state.qpos), r.out["steps"]["qpos"][t]
+        np.testing.assert_allclose(got[:, hand], want[:, hand], atol=1e-4, err_msg=f"step {t}")
+        o = r.scene.index.object_qpos_adr
+        np.testing.assert_allclose(got[:, o : o + 3], want[:, o : o + 3], atol=1e-4)

@@ -25,6 +25,8 @@ from graspxl_jax.env import default_config, make_batched_env
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.objects.asset import ObjectAsset
+from graspxl_jax.physics.cli import add_backend_arguments
+from graspxl_jax.provenance import machine_record
 from graspxl_jax.scene.build import SceneConfig, build_scene
 
 
@@ -113,13 +115,23 @@ def scene_config(n_pieces: int, overrides: Sequence[str] = ()) -> SceneConfig:
 
 
 def bench_env(
-    hand: str, n_objects: int, batch: int, n_pieces: int, scene_overrides: Sequence[str] = ()
+    hand: str,
+    n_objects: int,
+    batch: int,
+    n_pieces: int,
+    scene_overrides: Sequence[str] = (),
+    backend: str = "mjx",
+    threads: int | None = None,
 ):
     """The benchmarks' `WorldBatch`: ``batch`` worlds of ``hand`` over K = ``n_objects``
-    `synthetic_assets` of up to P = ``n_pieces`` pieces, phase `fixed` defaults."""
+    `synthetic_assets` of up to P = ``n_pieces`` pieces, phase `fixed` defaults, on
+    ``backend`` (``threads``: the native backend's)."""
     info = hand_spec(hand)
     scene = build_scene(info, info.build(), scene_config(n_pieces, scene_overrides))
-    return make_batched_env(scene, synthetic_assets(n_objects, n_pieces), batch, default_config())
+    assets = synthetic_assets(n_objects, n_pieces)
+    return make_batched_env(
+        scene, assets, batch, default_config(), backend=backend, threads=threads
+    )
 
 
 def random_rollout(env, steps: int):
@@ -147,15 +159,19 @@ def run(
     profile: bool = False,
     timing_lock: str | None = None,
     scene_overrides: Sequence[str] = (),
+    backend: str = "mjx",
+    threads: int | None = None,
 ) -> dict:
     """Build, compile and time ``steps`` control steps of a ``batch``-world env.
 
     ``timing_lock``: a file path; the timed part holds an exclusive lock on it, so several
     benchmark processes can compile side by side on one machine and still time one at a time.
     ``scene_overrides``: ``KEY=VALUE`` fields of the `SceneConfig` (see `scene_config`).
+    ``backend``, ``threads``: the physics (`graspxl_jax.physics.BACKENDS`).
     """
     t0 = time.perf_counter()
-    env = bench_env(hand, n_objects, batch, n_pieces, scene_overrides)
+    env = bench_env(hand, n_objects, batch, n_pieces, scene_overrides, backend, threads)
+    physics = env.unwrapped.physics
     build_s = time.perf_counter() - t0
     reset = jax.jit(env.reset)
     roll = jax.jit(random_rollout(env, steps))
@@ -172,12 +188,20 @@ def run(
             jax.block_until_ready(rew)
             times.append(time.perf_counter() - t0)
     best = min(times)
-    breakdown = _breakdown(env, state, steps, repeats, timing_lock) if profile else {}
+    breakdown = {}
+    if profile:
+        breakdown = (
+            _native_breakdown(env, state, steps, repeats, timing_lock)
+            if physics.name == "native"
+            else _breakdown(env, state, steps, repeats, timing_lock)
+        )
     dev = jax.devices()[0]
     stats = dev.memory_stats() or {}
     substeps = env.unwrapped.n_substeps
     return dict(
         hand=hand,
+        backend=physics.name,
+        threads=getattr(physics, "threads", None),
         device=str(dev.device_kind),
         platform=dev.platform,
         batch=batch,
@@ -195,7 +219,8 @@ def run(
         xla_flags=os.environ.get("XLA_FLAGS", ""),
         matmul_precision=str(jax.config.jax_default_matmul_precision),
         scene=list(scene_overrides),
-        nefc=int(state.pipeline_state._impl.efc_J.shape[-2]),
+        nefc=int(state.pipeline_state._impl.efc_J.shape[-2]) if physics.name == "mjx" else None,
+        machine=machine_record(),
         **breakdown,
     )
 
@@ -261,6 +286,26 @@ def _breakdown(env, state, steps: int, repeats: int, lock: str | None = None) ->
     )
 
 
+def _native_breakdown(env, state, steps: int, repeats: int, lock: str | None = None) -> dict:
+    """Bare ``mujoco.rollout`` of the same worlds, states and thread pool: ``steps`` x
+    substeps physics steps at the states' PD targets, no JAX (the native env's ceiling)."""
+    physics = env.unwrapped.physics
+    d = jax.tree.map(np.asarray, state.pipeline_state)
+    n = env.n_worlds
+    models = [physics.models[k] for k in env.object_index]
+    start = np.ascontiguousarray(d.state).view(np.float64).reshape(n, -1)
+    warm = np.ascontiguousarray(d.warmstart).view(np.float64).reshape(n, -1)
+    ctrl = np.asarray(d.ctrl, np.float64)
+    nstep = steps * env.unwrapped.n_substeps
+    best = float("inf")
+    with exclusive(lock):
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            physics._roll(models, start, warm, ctrl, nstep)
+            best = min(best, time.perf_counter() - t0)
+    return dict(physics_only_s=round(best, 4))
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m graspxl_jax.bench env", description=__doc__)
     p.add_argument("--hand", default="mano")
@@ -271,6 +316,7 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--profile", action="store_true", help="also time physics and collision alone")
     p.add_argument("--json", action="store_true")
+    add_backend_arguments(p)
     p.add_argument(
         "--scene",
         nargs="+",
@@ -300,6 +346,8 @@ def main(argv=None) -> int:
             args.profile,
             args.timing_lock,
             args.scene,
+            args.backend,
+            args.threads,
         )
         print(json.dumps(row) if args.json else row, flush=True)
     return 0

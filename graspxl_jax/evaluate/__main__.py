@@ -19,6 +19,7 @@ import pathlib
 import sys
 
 from graspxl_jax.errors import GraspXLError, HandError
+from graspxl_jax.physics.cli import add_backend_arguments
 
 LIFT_STEPS = 50
 PAPER = (  # FACTS.md, MANO: success %, midpoint cm, heading rad, rotation rad
@@ -65,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="keep each finished batch here; the same command run again skips them",
     )
+    add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -152,6 +154,8 @@ def run(args) -> dict:
         progress=not args.no_progress,
         resume_dir=args.resume_dir,
         resume_key=json.dumps(who, sort_keys=True, default=str),
+        backend=args.backend,
+        threads=args.threads,
     )
     protocol = dict(
         hand=hand.name,
@@ -164,6 +168,7 @@ def run(args) -> dict:
         hold_steps=cfg.hold_steps,
         lift_steps=cfg.lift_steps,
         overrides=list(args.set),
+        backend=result["backend"],
     )
     result = dict(protocol=protocol, machine=machine_record(), skipped_objects=dropped, **result)
     print(metrics.format_table(result, "all"))

@@ -32,6 +32,7 @@ from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.evaluate.objectives import ObjectiveSpec, sample_objectives, to_entries, trial_keys
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, prepare
+from graspxl_jax.physics import resolve_backend
 from graspxl_jax.scene.build import SceneConfig, build_scene
 
 MAX_CHUNK = 30
@@ -254,6 +255,8 @@ def evaluate(
     scene_config: SceneConfig | None = None,
     resume_dir: str | os.PathLike | None = None,
     resume_key: str = "",
+    backend: str = "auto",
+    threads: int | None = None,
 ) -> dict:
     """Evaluate a controller on objects with the paper's protocol.
 
@@ -278,11 +281,15 @@ def evaluate(
         (`batch_fingerprint`); files of any other evaluation are overwritten. The caller
         removes the folder when it is done with it.
       resume_key: names the controller for ``resume_dir`` (e.g. its checkpoint and step).
+      backend: the physics (`graspxl_jax.physics.BACKENDS`; auto: mjx on a GPU, else native);
+        kept batches are reused only from the same backend.
+      threads: native backend's threads (None: the usable cores).
 
     Returns:
       ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
       back with ``--objectives``), ``trials`` (per-trial final metrics), ``n_batches``,
-      ``resumed_batches`` (taken from ``resume_dir``) and ``seconds`` (this call's).
+      ``resumed_batches`` (taken from ``resume_dir``), ``backend`` and ``seconds`` (this
+      call's).
 
     Raises:
       MeshError: no objects; ObjectiveError: see `build_objectives`.
@@ -292,6 +299,7 @@ def evaluate(
     unknown = sorted(set(given) - set(COMPONENTS))
     if unknown or "heading" not in given:
         raise ObjectiveError(f"given must hold 'heading' and only {COMPONENTS}, got {given}")
+    backend = resolve_backend(backend)
     trials = plan_trials(len(objects), per_object, specs, matched)
     if not trials:
         raise ObjectiveError("no trials: give --per-object >= 1 or objectives for the objects")
@@ -313,6 +321,7 @@ def evaluate(
         max_worlds=max_worlds,
         given=sorted(given),
         scene=dataclasses.asdict(scene_config),
+        backend=backend,
     )
     steps, entries, resumed = [], [], 0
     for i, batch in enumerate(batches):
@@ -324,7 +333,9 @@ def evaluate(
             bar.update(n_steps)
         else:
             assignment = np.array([t.object for t in batch])
-            env = make_batched_env(scene, assets, len(batch), cfg, assignment)
+            env = make_batched_env(
+                scene, assets, len(batch), cfg, assignment, backend=backend, threads=threads
+            )
             objective = build_objectives(env, batch, objects, seed, cache_dir, given)
             recorded = rollout(env, make_controller(env), objective, n_steps, seed, bar)
             names = [objects[t.object][0] for t in batch]
@@ -359,6 +370,7 @@ def evaluate(
         n_batches=len(batches),
         resumed_batches=resumed,
         episode_steps=n_steps,
+        backend=backend,
         seconds=round(time.perf_counter() - start, 2),
     )
 

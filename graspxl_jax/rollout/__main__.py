@@ -17,6 +17,7 @@ import pathlib
 import sys
 
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-video", action="store_true", help="skip rendering")
     p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -91,6 +93,8 @@ def run(args) -> dict:
         num=args.num,
         seed=args.seed,
         overrides=args.set,
+        backend=args.backend,
+        threads=args.threads,
     )
     result = generate(
         inputs,

@@ -42,6 +42,7 @@ class Inputs:
       hand: the hand; choice: its controller; source: the object source;
       selector: the graspable-area selector or None; user: the user's objective parts;
       num: K worlds; seed: objective sampling seed; config: the env config.
+      backend: the physics, ``"mjx"`` or ``"native"`` (resolved); threads: native threads.
     """
 
     hand: HandSpec
@@ -52,6 +53,8 @@ class Inputs:
     num: int
     seed: int
     config: config_dict.ConfigDict
+    backend: str = "native"
+    threads: int | None = None
 
 
 def resolve_source(object_path: str | None = None, object_name: str | None = None) -> str:
@@ -90,6 +93,8 @@ def check_inputs(
     num: int = 1,
     seed: int = 0,
     overrides: Sequence[str] = (),
+    backend: str = "auto",
+    threads: int | None = None,
 ) -> Inputs:
     """Check every input of `generate` (cheap: no mesh processing, no compile).
 
@@ -101,13 +106,19 @@ def check_inputs(
       graspable: a selector (dict, list, JSON text or a ``.json`` path), or None.
       num: K worlds (objectives); seed: sampling seed.
       overrides: env config overrides ``key=value`` (e.g. ``grasp_steps=20``).
+      backend: `graspxl_jax.physics.BACKENDS` name; threads: native threads (None: the
+        usable cores).
 
     Raises:
       GraspXLError: (a subclass for) the first bad input.
     """
+    from graspxl_jax.physics import resolve_backend
     from graspxl_jax.train.config import apply_overrides
     from graspxl_jax.train.run import resolve_hand
 
+    backend = resolve_backend(backend)
+    if threads is not None and threads < 1:
+        raise GraspXLError(f"threads must be >= 1, got {threads}")
     if hand is not None:
         resolve_hand(hand)  # an unknown hand fails before a policy is read
     choice = choose_controller(hand, policy)
@@ -128,7 +139,7 @@ def check_inputs(
     source = resolve_source(object_path, object_name)
     cfg = choice.env_config()
     apply_overrides(cfg, list(overrides))
-    return Inputs(spec, choice, source, selector, user, num, int(seed), cfg)
+    return Inputs(spec, choice, source, selector, user, num, int(seed), cfg, backend, threads)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,7 +175,9 @@ def build(inputs: Inputs, cache_dir=None) -> tuple[ObjectAsset, Simulator]:
     except GraspXLError as e:
         raise MeshError(f"object {inputs.source}: {e}") from None
     scene = build_scene(inputs.hand, inputs.hand.build(), SceneConfig(n_pieces=asset.n_pieces))
-    env = make_batched_env(scene, [asset], inputs.num, inputs.config)
+    env = make_batched_env(
+        scene, [asset], inputs.num, inputs.config, backend=inputs.backend, threads=inputs.threads
+    )
     controller = inputs.choice.make(env)
     cfg = inputs.config
     n_steps = int(cfg.grasp_steps + cfg.hold_steps + cfg.lift_steps)
@@ -210,6 +223,7 @@ def simulator_for(motion: dict, cache_dir=None) -> Simulator:
         num=int(motion["qpos"].shape[0]),
         seed=int(meta["seed"]),
         config=config_dict.ConfigDict(meta["env_config"]),
+        backend=meta.get("backend", "mjx"),  # motions saved before the native backend: mjx
     )
     return build(inputs, cache_dir)[1]
 
@@ -264,6 +278,7 @@ def generate(
         hold_steps=int(cfg.hold_steps),
         lift_steps=int(cfg.lift_steps),
         env_config=json.loads(json.dumps(cfg.to_dict())),
+        backend=inputs.backend,
     )
     motion = build_motion(sim.env, frames, objective, meta)
     motion["meta"] = meta

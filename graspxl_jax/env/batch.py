@@ -133,7 +133,8 @@ class WorldBatch(Wrapper):
 
         For programs that take the worlds' data as arguments (e.g. sharded over devices, or
         reused across batches of other objects): ``model_v`` is ``ObjectBatch.model_v``-shaped
-        (leading axis N where ``in_axes`` is 0), ``objects_v`` per-world `ObjectData`.
+        (leading axis N where ``in_axes`` is 0; native backend: ``(N,)`` indices into the
+        physics' models, see `world_handles`), ``objects_v`` per-world `ObjectData`.
         """
         out = copy.copy(self)
         out._batch = dataclasses.replace(self._batch, model_v=model_v)
@@ -143,6 +144,13 @@ class WorldBatch(Wrapper):
     @property
     def n_worlds(self) -> int:
         return self._batch.n_worlds
+
+    def world_handles(self):
+        """What `view` takes as ``model_v`` for this batch's own worlds: ``ObjectBatch.model_v``
+        (MJX), or the ``(N,)`` object indices (native)."""
+        if self.env.unwrapped.backend == "native":
+            return jnp.asarray(self.object_index)
+        return self._batch.model_v
 
     @property
     def object_index(self) -> np.ndarray:
@@ -172,14 +180,13 @@ class WorldBatch(Wrapper):
         env = self.env.unwrapped
 
         if self._objects_v is not None:  # a `view`: per-world arrays, no gather
-            if env.backend == "native":
-                raise NotImplementedError("WorldBatch.view needs the mjx backend")
 
             def one_view(model, obj, *a):
                 env._world, env._object = model, obj
                 return fn(*a)
 
-            in_axes = (self._batch.in_axes, 0) + (0,) * len(args)
+            model_axes = 0 if env.backend == "native" else self._batch.in_axes
+            in_axes = (model_axes, 0) + (0,) * len(args)
             state = jax.vmap(one_view, in_axes=in_axes)(self._batch.model_v, self._objects_v, *args)
         else:
 

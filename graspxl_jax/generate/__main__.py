@@ -19,6 +19,7 @@ import pathlib
 import sys
 
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -86,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--coordinator", metavar="HOST:PORT", help="jax.distributed coordinator")
     p.add_argument("--num-processes", type=int, help="processes (hosts) in all")
     p.add_argument("--process-id", type=int, help="this process's number")
+    add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -148,6 +150,7 @@ def run(args) -> dict:
     from graspxl_jax.evaluate.data import resolve_sources
     from graspxl_jax.generate.plan import Plan
     from graspxl_jax.generate.run import Job, generate, print_summary
+    from graspxl_jax.physics import resolve_backend
     from graspxl_jax.rollout.controllers import choose_controller
     from graspxl_jax.train.config import apply_overrides
     from graspxl_jax.train.run import resolve_hand
@@ -169,7 +172,18 @@ def run(args) -> dict:
         raise GraspXLError(f"no object sources in {list(args.objects)}")
     batch = args.batch or args.shard_size
     plan = Plan(tuple(sources), args.per_object, args.shard_size, batch // args.shard_size)
-    job = Job(plan, hand, args.pieces, cfg, choice, args.seed, pathlib.Path(args.out))
+    backend = resolve_backend(args.backend)
+    job = Job(
+        plan,
+        hand,
+        args.pieces,
+        cfg,
+        choice,
+        args.seed,
+        pathlib.Path(args.out),
+        backend,
+        args.threads,
+    )
     summary = generate(
         job,
         cache_dir=args.object_cache,

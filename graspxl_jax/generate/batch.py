@@ -97,6 +97,8 @@ def build_batch(
     sampler,
     seed: int,
     n_worlds: int,
+    backend: str = "mjx",
+    threads: int | None = None,
 ) -> BatchInputs:
     """The inputs of batch ``batch``.
 
@@ -109,6 +111,7 @@ def build_batch(
       sampler: `make_sampler` of ``cfg``.
       seed: the dataset seed.
       n_worlds: N, worlds of every batch (>= ``plan.batch_size``, a multiple of the devices).
+      backend, threads: the physics (`graspxl_jax.env.make_batched_env`).
     """
     failures, usable = [], {}
     for i in plan.batch_sources(batch):
@@ -146,7 +149,9 @@ def build_batch(
     world_object = np.array([order.index(s) for s in source_index], np.int32)
     assignment = np.concatenate([world_object, np.full(pad, world_object[0], np.int32)])
     try:
-        env = make_batched_env(scene, assets, n_worlds, cfg, assignment)
+        env = make_batched_env(
+            scene, assets, n_worlds, cfg, assignment, backend=backend, threads=threads
+        )
     except SceneError as e:  # objects that cannot share one program: the batch's objects fail
         failures += [failure(i, plan.sources[i], "failed", "scene", str(e)) for i in order]
         failures.sort(key=lambda f: f["source_index"])

@@ -25,6 +25,7 @@ import sys
 import time
 
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def rollout_bench(
@@ -37,6 +38,8 @@ def rollout_bench(
     seed: int = 0,
     timing_lock: str | None = None,
     scene_overrides: tuple[str, ...] = (),
+    backend: str = "mjx",
+    threads: int | None = None,
 ) -> dict:
     """Time the generator's program on ``batch`` worlds; see the module docstring.
 
@@ -66,7 +69,7 @@ def rollout_bench(
     n = padded_worlds(batch, mesh.size)
     assets = synthetic_assets(n_objects, pieces)
     t0 = time.perf_counter()
-    env = make_batched_env(scene, assets, n, cfg)
+    env = make_batched_env(scene, assets, n, cfg, backend=backend, threads=threads)
     build_s = time.perf_counter() - t0
     ids = [assets[i % n_objects].id for i in range(n)]
     keys = sequence_keys(seed, ids, [i // n_objects for i in range(n)])
@@ -82,6 +85,8 @@ def rollout_bench(
     median = statistics.median(times[1:])
     return dict(
         hand=hand.name,
+        backend=env.unwrapped.backend,
+        threads=getattr(env.unwrapped.physics, "threads", None),
         batch=n,
         objects=n_objects,
         pieces=pieces,
@@ -160,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="also time N procedural objects through Ray (0: skip)",
     )
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="Ray CPUs for --prepare")
+    add_backend_arguments(p)
     p.add_argument(
         "--timing-lock",
         metavar="FILE",
@@ -220,6 +226,8 @@ def main(argv: list[str] | None = None) -> int:
                     steps,
                     timing_lock=args.timing_lock,
                     scene_overrides=tuple(args.scene),
+                    backend=args.backend,
+                    threads=args.threads,
                 )
                 report["rollout"].append(r)
                 print(json.dumps(r), file=sys.stderr, flush=True)

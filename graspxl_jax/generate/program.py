@@ -49,6 +49,8 @@ def padded_worlds(n: int, n_devices: int) -> int:
 def structure_key(env: WorldBatch) -> tuple:
     """What a compiled program depends on: the model's pytree, which leaves are per world, and
     the number of worlds (leaf shapes are checked by ``jax.jit`` itself)."""
+    if env.unwrapped.backend == "native":  # the handles are object indices: one structure
+        return "native", env.n_worlds
     batch = env._batch
     flags = tuple(a is not None for a in leaf_axes(batch.model_v, batch.in_axes))
     return jax.tree.structure(batch.model_v), flags, env.n_worlds
@@ -92,7 +94,12 @@ class Program:
 
     def __init__(self, template: WorldBatch, controller: Controller, n_steps: int, mesh: Mesh):
         self.n_steps, self.chunk, self.mesh = n_steps, chunk_length(n_steps), mesh
-        self._in_axes = template._batch.in_axes
+        # Native: the compiled callback steps the template's physics, which takes each
+        # batch's models before the batch runs (`run`); the handles are object indices.
+        self._native = (
+            template.unwrapped.physics if template.unwrapped.backend == "native" else None
+        )
+        self._in_axes = 0 if self._native else template._batch.in_axes
         zeros = jnp.zeros((template.n_worlds, template.action_size))
 
         def start(model_v, objects_v, keys, objective):
@@ -118,7 +125,7 @@ class Program:
         shared = NamedSharding(self.mesh, PartitionSpec())
         model_v = jax.tree.map(
             lambda x, a: jax.device_put(x, shared if a is None else world),
-            env._batch.model_v,
+            env.world_handles(),
             self._in_axes,
         )
         per_world = jax.device_put((env.objects, keys, objective), world)
@@ -135,6 +142,8 @@ class Program:
         Returns:
           Every key of `FRAME_FIELDS` and `STEP_KEYS`, time-major NumPy ``(T + 1, N, ...)``.
         """
+        if self._native is not None:
+            self._native.use_models(env.unwrapped.physics.models)
         model_v, objects_v, keys, objective = self._place(env, keys, objective)
         state, first = self._start(model_v, objects_v, keys, objective)
         parts = [first]

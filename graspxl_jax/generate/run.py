@@ -54,6 +54,8 @@ class Job:
       controller: a `graspxl_jax.rollout.ControllerChoice` (policy or PD baseline).
       seed: objective seed.
       out: the dataset folder.
+      backend: the physics, ``"mjx"`` or ``"native"`` (resolved; part of the dataset's
+        identity: the two backends' trajectories differ); threads: native threads.
     """
 
     plan: Plan
@@ -63,6 +65,8 @@ class Job:
     controller: object
     seed: int
     out: pathlib.Path
+    backend: str = "mjx"
+    threads: int | None = None
 
     @property
     def n_steps(self) -> int:
@@ -82,6 +86,7 @@ def identity(job: Job) -> dict:
         hand=job.hand.name,
         controller=job.controller.describe(),
         env_config=json.loads(job.cfg.to_json()),
+        **({"backend": job.backend} if job.backend != "mjx" else {}),  # datasets made before
         n_steps=job.n_steps,
         n_sequences=job.plan.n_sequences,
         n_shards=job.plan.n_shards,
@@ -238,7 +243,18 @@ def generate(
         layout = Layout.of_scene(scene)
 
         def build(b, results):
-            inputs = build_batch(plan, b, results, scene, job.cfg, sampler, job.seed, n_worlds)
+            inputs = build_batch(
+                plan,
+                b,
+                results,
+                scene,
+                job.cfg,
+                sampler,
+                job.seed,
+                n_worlds,
+                backend=job.backend,
+                threads=job.threads,
+            )
             if inputs.env is None:
                 return inputs
             return dataclasses.replace(inputs, env=layout.apply(inputs.env))

@@ -283,6 +283,22 @@ class NativePhysics:
     def models(self) -> tuple[mujoco.MjModel, ...]:
         return tuple(self._models)
 
+    def use_models(self, models: Sequence[mujoco.MjModel]) -> None:
+        """Step other objects from now on (a program compiled once, run on many batches).
+
+        Raises:
+          SceneError: models of another size signature than this physics' own.
+        """
+        models = list(models)
+        for k, m in enumerate(models):
+            if _signature(m) != _signature(self._models[0]):
+                raise SceneError(
+                    f"native model {k} has sizes {_signature(m)}, this physics "
+                    f"{_signature(self._models[0])}: build the batch from the same scene"
+                )
+        with self._lock:
+            self._models = models
+
     # -- jittable (one world; batched by vmap) ------------------------------------------
     def _shapes(self):
         u32, f32 = jnp.uint32, jnp.float32

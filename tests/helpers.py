@@ -78,13 +78,40 @@ def object_data(asset: ObjectAsset, rest_pos=(0.0, 0.0, 0.55), rest_quat=(1, 0, 
     )
 
 
-def small_env(hand: str, assets=None, n_worlds: int = 2, config=None, n_pieces: int = 1):
+def small_env(
+    hand: str,
+    assets=None,
+    n_worlds: int = 2,
+    config=None,
+    n_pieces: int = 1,
+    backend: str = "mjx",
+):
     """``(scene, env)``: a `WorldBatch` of ``n_worlds`` worlds of ``hand`` over ``assets``."""
     spec = hand_spec(hand)
     scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
     assets = assets if assets is not None else [box_asset()]
     cfg = config if config is not None else default_config()
-    return scene, make_batched_env(scene, assets, n_worlds, cfg)
+    return scene, make_batched_env(scene, assets, n_worlds, cfg, backend=backend, threads=1)
+
+
+def poison_qvel(d, poison):
+    """Pipeline state ``d`` (N worlds, either backend) with a NaN qvel where ``poison`` (N,)."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    from graspxl_jax.physics import NativeData
+
+    if not isinstance(d, NativeData):
+        return d.replace(qvel=jnp.where(poison[:, None], jnp.nan, d.qvel))
+    # The physics reads the float64 state (uint32 pairs): time, qpos, qvel, ...
+    nq, nv = d.qpos.shape[-1], d.qvel.shape[-1]
+    words = d.state.reshape(d.state.shape[0], -1, 2)
+    nan = jnp.asarray(np.array([np.nan]).view(np.uint32))
+    part = slice(1 + nq, 1 + nq + nv)
+    words = words.at[:, part].set(jnp.where(poison[:, None, None], nan, words[:, part]))
+    qvel = jnp.where(poison[:, None], jnp.nan, d.qvel)
+    return dataclasses.replace(d, state=words.reshape(d.state.shape), qvel=qvel)
 
 
 # -- one compiled rollout per hand, shared by the smoke, determinism, blow-up and oracle tests --
@@ -130,8 +157,7 @@ def make_rollout(env, with_features: bool):
 
         def body(s, x):
             a, p = x
-            d = s.pipeline_state
-            d = d.replace(qvel=jnp.where(p[:, None], jnp.nan, d.qvel))
+            d = poison_qvel(s.pipeline_state, p)
             s = env.step(s.replace(pipeline_state=d), a)
             d = s.pipeline_state
             out = dict(
@@ -213,7 +239,11 @@ def contact_probe(env, w: int, min_penetration: float = 0.003):
 
 
 class Rollout:
-    """One hand's env, compiled rollout, inputs and (numpy) outputs; built once per process."""
+    """One hand's env, compiled rollout, inputs and (numpy) outputs; built once per process.
+
+    The oracle hand runs on MJX (the feature oracle is about MJX, and `test_physics_native`
+    compares the native backend with this run); the other hands on the native backend, whose
+    compile is a fraction of MJX's on a CPU."""
 
     def __init__(self, hand: str):
         import jax
@@ -229,7 +259,10 @@ class Rollout:
         config = default_config()
         if oracle:
             config.impratio = 1.0
-        self.scene, self.env = small_env(hand, assets, n_worlds=2, config=config)
+        self.backend = "mjx" if oracle else "native"
+        self.scene, self.env = small_env(
+            hand, assets, n_worlds=2, config=config, backend=self.backend
+        )
         self.fn = make_rollout(self.env, with_features=oracle)
         n, nu, nq = self.env.n_worlds, self.env.action_size, self.scene.mj_model.nq
         rng = np.random.default_rng(0)

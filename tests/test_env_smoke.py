@@ -2,7 +2,8 @@
 
 Each hand compiles exactly one function (`helpers.make_rollout`: reset + 3 steps under one
 ``jit``, the step compiled once inside a ``lax.scan``); all tests of a hand share it through
-`helpers.rollout` and run in one xdist group.
+`helpers.rollout` and run in one xdist group. MANO runs on MJX (its run is the MJX feature
+oracle's), the other hands on the native backend: both backends get every check.
 """
 
 import jax

@@ -1,0 +1,46 @@
+"""The PD baseline's outcomes on both backends: lifted or not agree on >= 90 % of the trials.
+
+Slow (`make test-slow`): MJX steps the 30 MANO trials at a few dozen control steps per second
+on a CPU. The six procedural families' first seeds, five sampled objectives each, the paper's
+protocol (100 grasp + 30 hold + 50 lift steps). The backends differ in collision (MJX's
+convex-convex manifold against MuJoCo's CCD), precision (float32 against float64) and the
+solver's warm start (docs/design.md, "Physics backends"); a trial near the edge of success may
+go either way, so the outcome of every trial is not expected to agree, most are.
+"""
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("agreement")]
+
+OBJECTS = [
+    f"procedural:{f}-0000" for f in ("mug", "bottle", "wine_glass", "hammer", "knife", "scissors")
+]
+
+
+def test_pd_outcomes_agree_across_backends():
+    from graspxl_jax.env import default_config
+    from graspxl_jax.evaluate.__main__ import LIFT_STEPS
+    from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller, pd_env_config
+    from graspxl_jax.evaluate.protocol import evaluate
+    from graspxl_jax.hands import hand_spec
+    from graspxl_jax.objects import prepare
+
+    hand = hand_spec("mano")
+    objects = [(s, prepare(s)) for s in OBJECTS]
+    cfg = pd_env_config(default_config("free"))
+    cfg.lift_steps = LIFT_STEPS
+
+    def make(env):
+        return pd_controller(env.unwrapped.scene, env.unwrapped.config, PDBaseline())
+
+    success = {}
+    for backend in ("native", "mjx"):
+        result = evaluate(
+            hand, objects, cfg, make, per_object=5, seed=0, progress=False, backend=backend
+        )
+        assert result["backend"] == backend
+        success[backend] = np.array([t["success"] for t in result["trials"]]) > 0.5
+    agree = (success["native"] == success["mjx"]).mean()
+    assert agree >= 0.9, (agree, success)
+    assert 0 < success["native"].sum() < len(success["native"])  # not trivially all equal

@@ -1,7 +1,8 @@
 """The control scheme (tiny hand, CPU): a constant residual action offsets the wrist's PD
 target by ``action x action_std_wrist`` on top of the guidance, once per step; it never
 accumulates into a velocity command that outruns the guidance. The fingers' targets are the
-finger guidance's reference (closing once the hand arrives) plus the accumulated residual."""
+finger guidance's reference (closing once the hand arrives) plus the accumulated residual.
+The control law does not depend on the physics: these run on the native backend."""
 
 import jax
 import jax.numpy as jnp
@@ -31,7 +32,7 @@ def free_air_run():
     cfg = default_config("fixed")
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    env = make_batched_env(scene, [box_asset()], 3, cfg)
+    env = make_batched_env(scene, [box_asset()], 3, cfg, backend="native", threads=1)
     keys = jnp.stack([jax.random.split(jax.random.PRNGKey(0), 2)[1]] * 3)
     objective = jax.jit(env.reset)(keys).info["objective"]
     free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
@@ -108,7 +109,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     cfg.impratio = 1.0
     cfg.finger_guidance = False  # the tiny hand's midpoint (its fingertips) moves as it closes
     cfg.guidance_press = 0.0  # settle on the target itself
-    env = make_batched_env(scene, [box_asset()], 1, cfg)
+    env = make_batched_env(scene, [box_asset()], 1, cfg, backend="native", threads=1)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
     objective = jax.jit(env.reset)(keys).info["objective"]
     free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
@@ -127,8 +128,8 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     assert abs(obj_vel[-1]) < 1e-6  # the target stopped at 20 cm up
     assert err[35:].max() < 6.0 and err[-1] < 0.5, err  # the hand follows the target up
     np.testing.assert_allclose(np.asarray(obs)[[39, 49, 59, 69], 0, -1], [0, 0.5, 1, 1], atol=1e-6)
-    mid = lambda s: s.pipeline_state.site_xpos[0, np.asarray(scene.index.midpoint_site_ids)]  # noqa: E731
-    rise = float(mid(last).mean(0)[2] - (free_air.midpoint[0, 2]))
+    sites = jax.vmap(env.unwrapped.physics.readout)(last.pipeline_state).midpoint_sites[0]
+    rise = float(sites.mean(0)[2] - (free_air.midpoint[0, 2]))
     assert abs(rise - cfg.lift_height) < 0.02
     # Without finger guidance the fingers never close, and the closing flag is not observed.
     fingers = np.asarray(scene.index.finger_actuator_ids)

@@ -2,10 +2,13 @@
 
 Oracles: a batch of 16 worlds (16 different objects) is dropped onto the table and settles
 (hand parked far away). Worlds holding a 1-piece box, a 3-piece dumbbell and an 8-piece cluster
-are compared with (a) a single-object, unbatched MJX run of that world's model (1e-4) and
+are held, step by step, to (a) a single-object, unbatched MJX run of that world's model and
 (b) native MuJoCo on a scene built for that object alone, with exactly its own pieces, no
-padding and no unused slots (looser: MJX's box-mesh collider and MuJoCo's differ). Two jitted
-functions in all (batched and single rollouts), shared by the module.
+padding and no unused slots, by one check, `_oracle_violations` (its tolerances, and why: at the
+top of this module and in docs/design.md). Isolation is tested exactly: the same compiled batch
+with other objects in the other worlds gives bit-identical trajectories, and a world given
+another object's model row fails the oracle. Two jitted functions in all (batched and single
+rollouts), shared by the module.
 """
 
 import dataclasses
@@ -17,6 +20,7 @@ import numpy as np
 import pytest
 from mujoco import mjx
 from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
 
 from graspxl_jax.errors import SceneError
 from graspxl_jax.hands.spec import HAND_PREFIX, HandSpec
@@ -32,14 +36,36 @@ from graspxl_jax.scene.build import (
 
 pytestmark = pytest.mark.xdist_group("scene")
 
-N_STEPS = 200  # 0.5 s: a 4 cm drop lands (~0.09 s) and settles.
+N_STEPS = 200  # 1 s at the 5 ms step: a 4 cm drop touches down at step ~11 and settles.
 DROP = 0.04  # object frame starts this far above the table top (m)
 ORACLE_WORLDS = (0, 1, 2)  # box (1 piece), dumbbell (3 pieces), cluster (8 = P pieces)
-MJX_TOL = 1e-4  # m, on every hull vertex's world position
-NATIVE_TOL = 2e-3  # m, likewise
 # A contact counts when its distance is below TOUCH (m). Not 0: resting contacts sit at ~1e-7 m
 # and flicker across 0 with float noise (the 8-cube cluster rests on four coplanar faces).
 TOUCH = 1e-4
+# Oracle tolerances (`_oracle_violations`; docs/design.md says the same). Two runs of one world
+# (batched vs single MJX: two programs, so another float32 operation order; MJX vs native
+# float64) agree to rounding only while the drop does not amplify rounding: in flight and during
+# the impact, which the critically damped contact (time constant TAU, MuJoCo's default solref on
+# the pieces and the table) absorbs within IMPACT_TAUS * TAU of touchdown. Once the object rests
+# on a face, near-ties decide: MJX's box-mesh manifold returns 1 point instead of 4 (4 instead of
+# 16) for a step when coplanar contact depths tie, and the solver stops at its tolerance on a
+# redundant contact set; rounding then grows into rocking (the box, batched vs single: 2e-9 m
+# up to step 51, 3e-5 m by step 155 at rest, 0.6 mm in a tie at step 156).
+TAU = 0.02  # s (test_oracle_tolerances_fit_the_scene checks it, the step and gravity)
+IMPACT_TAUS = 5  # the 0.5 m/s impact speed has decayed by ~e^-5, to ~1 cm/s: the bounce is over
+# In the window: float32 positions at 0.5 m carry 6e-8 m, and the impact's split among redundant
+# coplanar contacts is set by where the solver stops; the damped impact does not amplify either.
+# Measured at most 2.6e-6 m (the cluster at touchdown) over AVX-512, AVX2, AVX and SSE4.2 (no
+# FMA) builds and native float64. A world holding another object's data misses by millimetres
+# (another touchdown step, another rest height).
+WINDOW_TOL = 1e-5  # m, every hull vertex at every step of the window
+# At rest: a tie drops support for one step; pivoting about the contact left, a flat object's
+# far corner gains at most ~1.7 g dt of speed (a plate about a corner; 1.5 g dt about an edge),
+# which the contact stops within TAU: a rock of at most 2 g dt TAU. Height and tilt come back
+# (stable); in-plane position and yaw are neutral and keep a fraction of each rock (friction 3
+# stops sliding). One rock's worth is allowed at the last step (measured: 0.6 mm peak in a rock,
+# at most 0.41 mm left at the last step over the four builds).
+REST_TOL = 2 * 9.81 * 0.005 * TAU  # m (2 mm), every hull vertex at the last step
 
 
 # ---------------------------------------------------------------- a tiny two-finger hand
@@ -184,11 +210,11 @@ def _start(scene) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _rollout(m: mjx.Model, d: mjx.Data):
-    """N_STEPS of mjx.step; returns the final data and per-step (dist, geom) of every contact."""
+    """N_STEPS of mjx.step: the final data and, per step, qpos and (dist, geom) of every contact."""
 
     def body(d, _):
         d = mjx.step(m, d)
-        return d, (d._impl.contact.dist, d._impl.contact.geom)
+        return d, (d.qpos, d._impl.contact.dist, d._impl.contact.geom)
 
     return jax.lax.scan(body, d, None, length=N_STEPS)
 
@@ -201,9 +227,15 @@ def start_data(scene, batch16):
 
 
 @pytest.fixture(scope="session")
-def batched_run(batch16, start_data):
+def run_batched(batch16, start_data):
+    """The one compiled batched rollout: ``model_v -> (final data, per-step outputs)``."""
     run = jax.jit(jax.vmap(_rollout, in_axes=(batch16.in_axes, None)))
-    return jax.device_get(run(batch16.model_v, start_data))
+    return lambda model_v: jax.device_get(run(model_v, start_data))
+
+
+@pytest.fixture(scope="session")
+def batched_run(batch16, run_batched):
+    return run_batched(batch16.model_v)
 
 
 @pytest.fixture(scope="session")
@@ -212,18 +244,102 @@ def single_runs(batch16, start_data):
     return {w: jax.device_get(run(batch16.world_model(w), start_data)) for w in ORACLE_WORLDS}
 
 
+@pytest.fixture(scope="session")
+def altered_run(batch16, run_batched):
+    """The same compiled batch with world 0 given object 1's model row (a deliberate leak: the
+    dumbbell's data in the box's world) and worlds 3-15 holding other objects (in reverse);
+    worlds 1 and 2 keep their objects. Returns ``(assignment, run)``."""
+    rows = np.array([1, 1, 2, *range(15, 2, -1)])
+    model_v = jax.tree.map(
+        lambda x, a: x if a is None else x[jnp.asarray(rows)], batch16.models, batch16.in_axes
+    )
+    return rows, run_batched(model_v)
+
+
 def _object_pose(scene, qpos) -> np.ndarray:
     a = scene.index.object_qpos_adr
     return np.asarray(qpos)[..., a : a + 7]
 
 
 def _hull_points(scene, asset: ObjectAsset, qpos) -> np.ndarray:
-    """``(V, 3)`` world positions of every hull vertex of ``asset`` at ``qpos``: the object's
-    pose as lengths, so one tolerance in metres covers translation and rotation."""
+    """``(..., V, 3)`` world positions of every hull vertex of ``asset`` at ``qpos`` ``(..., nq)``:
+    the object's pose as lengths, so one tolerance in metres covers translation and rotation."""
     pose = _object_pose(scene, qpos).astype(np.float64)
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, pose[3:] / np.linalg.norm(pose[3:]))
-    return np.concatenate(asset.pieces) @ rot.reshape(3, 3).T + pose[:3]
+    quat = pose.reshape(-1, 7)[:, [4, 5, 6, 3]]  # scipy's x, y, z, w (normalised by scipy)
+    rot = Rotation.from_quat(quat).as_matrix().reshape(*pose.shape[:-1], 3, 3)
+    verts = np.concatenate(asset.pieces).astype(np.float64)
+    return np.einsum("...ij,vj->...vi", rot, verts) + pose[..., None, :3]
+
+
+@dataclasses.dataclass(frozen=True)
+class Track:
+    """One world's drop, step by step: ``qpos`` ``(T, nq)``, and per step the number of touching
+    contacts ``count`` ``(T,)`` and the set of touching geom pairs ``pairs``."""
+
+    qpos: np.ndarray
+    count: np.ndarray
+    pairs: tuple[frozenset, ...]
+
+
+def _mjx_track(run, w: int | None = None) -> Track:
+    """`Track` of world ``w`` of a batched run (``w`` None: a single-world run)."""
+    _, (qpos, dist, geom) = run
+    if w is not None:
+        qpos, dist, geom = qpos[w], dist[w], geom[w]
+    touch = dist < TOUCH
+    pairs = tuple(frozenset(map(tuple, g[t].tolist())) for g, t in zip(geom, touch, strict=True))
+    return Track(np.asarray(qpos), touch.sum(-1), pairs)
+
+
+def _native_track(m: mujoco.MjModel, qpos, ctrl) -> Track:
+    """`Track` of N_STEPS of native ``mj_step`` on ``m`` from ``qpos``, ``ctrl``."""
+    d = mujoco.MjData(m)
+    d.qpos[:], d.ctrl[:] = qpos, ctrl
+    out_q, count, pairs = [], [], []
+    for _ in range(N_STEPS):
+        mujoco.mj_step(m, d)
+        touch = [tuple(int(g) for g in c.geom) for c in d.contact[: d.ncon] if c.dist < TOUCH]
+        out_q.append(d.qpos.copy())
+        count.append(len(touch))
+        pairs.append(frozenset(touch))
+    return Track(np.array(out_q), np.array(count), tuple(pairs))
+
+
+def _oracle_violations(scene, asset: ObjectAsset, got: Track, ref: Track) -> list[str]:
+    """How ``got`` departs from ``ref`` beyond float noise (see the tolerances at the top);
+    ``[]`` when it does not.
+
+    Window (release to IMPACT_TAUS * TAU after touchdown): the same touchdown step, and at every
+    step the same touching pairs, the same number of contact points and every hull vertex within
+    WINDOW_TOL. Rest (the remaining steps): the same pairs and the same number of points at most
+    steps (ties flip single steps), and every vertex within REST_TOL at the last step.
+    """
+    land = [int(np.argmax(t.count > 0)) if t.count.any() else -1 for t in (got, ref)]
+    if land[0] != land[1] or land[1] < 0:
+        return [f"touchdown at step {land[0]}, reference at {land[1]}"]
+    end = land[1] + round(IMPACT_TAUS * TAU / scene.mj_model.opt.timestep)
+    out = []
+    gap = np.abs(_hull_points(scene, asset, got.qpos) - _hull_points(scene, asset, ref.qpos))
+    gap = gap.max((1, 2))  # (T,) worst vertex coordinate per step
+    if (bad := np.flatnonzero(gap[:end] > WINDOW_TOL)).size:
+        out.append(f"window: vertices {gap[bad].max():.2e} m apart from step {bad[0]}")
+    if bad := [t for t in range(end) if got.pairs[t] != ref.pairs[t]]:
+        out.append(f"window: other touching pairs at steps {bad[:5]}")
+    if (bad := np.flatnonzero(got.count[:end] != ref.count[:end])).size:
+        out.append(f"window: other contact counts at steps {bad[:5].tolist()}")
+
+    def usual(track):  # the pairs touching, and the count, at most of the rest steps
+        rest = range(end, N_STEPS)
+        pairs = {p for t in rest for p in track.pairs[t]}
+        common = {p for p in pairs if 2 * sum(p in track.pairs[t] for t in rest) > len(rest)}
+        values, n = np.unique(track.count[end:], return_counts=True)
+        return common, int(values[n.argmax()])
+
+    if usual(got) != usual(ref):
+        out.append(f"rest: touching pairs / count {usual(got)} vs {usual(ref)}")
+    if gap[-1] > REST_TOL:
+        out.append(f"rest: vertices {gap[-1]:.2e} m apart at the last step")
+    return out
 
 
 # ---------------------------------------------------------------- scene structure
@@ -329,49 +445,57 @@ def test_static_fields_identical_across_58_objects(scene):
     assert batch.model_v.geom_size.shape[0] == 16
 
 
+def test_oracle_tolerances_fit_the_scene(scene):
+    """The tolerances above assume this step, gravity and contact time constant."""
+    m, ix = scene.mj_model, scene.index
+    assert m.opt.timestep == 0.005 and m.opt.gravity[2] == pytest.approx(-9.81)
+    geoms = [ix.table_geom_id, *ix.piece_geom_ids]
+    np.testing.assert_array_equal(m.geom_solref[geoms], [[TAU, 1.0]] * len(geoms))
+    assert REST_TOL == pytest.approx(2 * 9.81 * m.opt.timestep * TAU)
+
+
 def test_batched_worlds_match_single_object_mjx(scene, assets16, batched_run, single_runs):
-    (d_b, (dist_b, geom_b)) = batched_run
-    for w, (d_s, (dist_s, geom_s)) in single_runs.items():
-        np.testing.assert_allclose(
-            _hull_points(scene, assets16[w], d_b.qpos[w]),
-            _hull_points(scene, assets16[w], d_s.qpos),
-            atol=MJX_TOL,
+    for w, run in single_runs.items():
+        assert (
+            _oracle_violations(scene, assets16[w], _mjx_track(batched_run, w), _mjx_track(run))
+            == []
         )
-        for t in range(N_STEPS):  # the same geom pairs touch at every step
-            pairs_b = {tuple(g) for g in geom_b[w, t][dist_b[w, t] < TOUCH]}
-            assert pairs_b == {tuple(g) for g in geom_s[t][dist_s[t] < TOUCH]}, t
-        n_b, n_s = (dist_b[w] < TOUCH).sum(-1), (dist_s < TOUCH).sum(-1)
-        # Contact points: equal, but for MJX's box-mesh manifold, which on a face lying flat
-        # on the table may return 1 point instead of 4 for a step (a tie broken by float
-        # noise, at different steps in the two runs: seen on up to 4 of the 200 steps, in the
-        # cluster world and in the dumbbell's).
-        off = np.flatnonzero(n_b != n_s)
-        assert len(off) <= N_STEPS // 20, (w, off, n_b[off], n_s[off])
-        assert n_b[-1] == n_s[-1] > 0, w
+
+
+def test_batched_worlds_are_isolated(batched_run, altered_run):
+    """Worlds 1 and 2 of one compiled batch, given the same model rows and start, are bit-identical
+    at every step whatever the other 14 worlds hold: nothing flows between worlds. (Exact: the
+    same program on the same inputs; no tolerance to tune.)"""
+    rows, altered = altered_run
+    assert rows[0] != 0 and list(rows[1:3]) == [1, 2] and set(rows[3:]) == set(range(3, 16))
+    for w in (1, 2):
+        for a, b in zip(jax.tree.leaves(batched_run), jax.tree.leaves(altered), strict=True):
+            np.testing.assert_array_equal(a[w], b[w])
+
+
+def test_oracle_detects_another_worlds_object(scene, assets16, altered_run, single_runs):
+    """World 0 run with the dumbbell's model row fails the box's oracle, in its window."""
+    _, altered = altered_run
+    found = _oracle_violations(
+        scene, assets16[0], _mjx_track(altered, 0), _mjx_track(single_runs[0])
+    )
+    assert found and found[0].startswith("touchdown"), found
 
 
 def test_batched_worlds_match_native_mujoco(scene, assets16, batched_run):
-    d_b = batched_run[0]
     qpos, ctrl = _start(scene)
     for w in ORACLE_WORLDS:
         asset = assets16[w]
         own = build_scene(
             HAND, HAND.build(), dataclasses.replace(scene.config, n_pieces=asset.n_pieces), asset
         )
-        d = mujoco.MjData(own.mj_model)
-        d.qpos[:], d.ctrl[:] = qpos, ctrl
-        for _ in range(N_STEPS):
-            mujoco.mj_step(own.mj_model, d)
-        np.testing.assert_allclose(
-            _hull_points(scene, asset, d_b.qpos[w]),
-            _hull_points(scene, asset, d.qpos),
-            atol=NATIVE_TOL,
-        )
-        assert d.ncon > 0
+        ref = _native_track(own.mj_model, qpos, ctrl)
+        assert ref.count[-1] > 0
+        assert _oracle_violations(scene, asset, _mjx_track(batched_run, w), ref) == [], w
 
 
 def test_unused_slots_never_touch(scene, batch16, assets16, batched_run):
-    _, (dist, geom) = batched_run  # (N, T, ncon), (N, T, ncon, 2)
+    _, (_, dist, geom) = batched_run  # (N, T, ncon), (N, T, ncon, 2)
     ids = np.array(scene.index.piece_geom_ids)
     for w, k in enumerate(batch16.assignment):
         unused = ids[assets16[k].n_pieces :]

@@ -122,15 +122,16 @@ def bench_env(
     scene_overrides: Sequence[str] = (),
     backend: str = "mjx",
     threads: int | None = None,
+    phase: str = "fixed",
 ):
     """The benchmarks' `WorldBatch`: ``batch`` worlds of ``hand`` over K = ``n_objects``
-    `synthetic_assets` of up to P = ``n_pieces`` pieces, phase `fixed` defaults, on
-    ``backend`` (``threads``: the native backend's)."""
+    `synthetic_assets` of up to P = ``n_pieces`` pieces, ``phase`` defaults, on ``backend``
+    (``threads``: the native backend's)."""
     info = hand_spec(hand)
     scene = build_scene(info, info.build(), scene_config(n_pieces, scene_overrides))
     assets = synthetic_assets(n_objects, n_pieces)
     return make_batched_env(
-        scene, assets, batch, default_config(), backend=backend, threads=threads
+        scene, assets, batch, default_config(phase), backend=backend, threads=threads
     )
 
 
@@ -161,16 +162,18 @@ def run(
     scene_overrides: Sequence[str] = (),
     backend: str = "mjx",
     threads: int | None = None,
+    phase: str = "fixed",
 ) -> dict:
     """Build, compile and time ``steps`` control steps of a ``batch``-world env.
 
     ``timing_lock``: a file path; the timed part holds an exclusive lock on it, so several
     benchmark processes can compile side by side on one machine and still time one at a time.
     ``scene_overrides``: ``KEY=VALUE`` fields of the `SceneConfig` (see `scene_config`).
-    ``backend``, ``threads``: the physics (`graspxl_jax.physics.BACKENDS`).
+    ``backend``, ``threads``: the physics (`graspxl_jax.physics.BACKENDS`); ``phase``: the
+    env's (`fixed` holds the object: the native backend then calls rollout once per substep).
     """
     t0 = time.perf_counter()
-    env = bench_env(hand, n_objects, batch, n_pieces, scene_overrides, backend, threads)
+    env = bench_env(hand, n_objects, batch, n_pieces, scene_overrides, backend, threads, phase)
     physics = env.unwrapped.physics
     build_s = time.perf_counter() - t0
     reset = jax.jit(env.reset)
@@ -181,25 +184,27 @@ def run(
     jax.block_until_ready(state.obs)
     compile_s = time.perf_counter() - t0
     with exclusive(timing_lock):
-        times = []
+        times, inside = [], []
         for r in range(repeats):
+            before = getattr(physics, "rollout_seconds", 0.0)
             t0 = time.perf_counter()
             state, rew = roll(state, jax.random.PRNGKey(2 + r))
             jax.block_until_ready(rew)
             times.append(time.perf_counter() - t0)
+            inside.append(getattr(physics, "rollout_seconds", 0.0) - before)
     best = min(times)
     breakdown = {}
-    if profile:
-        breakdown = (
-            _native_breakdown(env, state, steps, repeats, timing_lock)
-            if physics.name == "native"
-            else _breakdown(env, state, steps, repeats, timing_lock)
-        )
+    if profile and physics.name == "native":
+        # The same rollout calls the timed run made (its worlds, states, PD targets, threads).
+        breakdown = dict(physics_only_s=round(inside[times.index(best)], 4))
+    elif profile:
+        breakdown = _breakdown(env, state, steps, repeats, timing_lock)
     dev = jax.devices()[0]
     stats = dev.memory_stats() or {}
     substeps = env.unwrapped.n_substeps
     return dict(
         hand=hand,
+        phase=phase,
         backend=physics.name,
         threads=getattr(physics, "threads", None),
         device=str(dev.device_kind),
@@ -286,26 +291,6 @@ def _breakdown(env, state, steps: int, repeats: int, lock: str | None = None) ->
     )
 
 
-def _native_breakdown(env, state, steps: int, repeats: int, lock: str | None = None) -> dict:
-    """Bare ``mujoco.rollout`` of the same worlds, states and thread pool: ``steps`` x
-    substeps physics steps at the states' PD targets, no JAX (the native env's ceiling)."""
-    physics = env.unwrapped.physics
-    d = jax.tree.map(np.asarray, state.pipeline_state)
-    n = env.n_worlds
-    models = [physics.models[k] for k in env.object_index]
-    start = np.ascontiguousarray(d.state).view(np.float64).reshape(n, -1)
-    warm = np.ascontiguousarray(d.warmstart).view(np.float64).reshape(n, -1)
-    ctrl = np.asarray(d.ctrl, np.float64)
-    nstep = steps * env.unwrapped.n_substeps
-    best = float("inf")
-    with exclusive(lock):
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            physics._roll(models, start, warm, ctrl, nstep)
-            best = min(best, time.perf_counter() - t0)
-    return dict(physics_only_s=round(best, 4))
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m graspxl_jax.bench env", description=__doc__)
     p.add_argument("--hand", default="mano")
@@ -316,6 +301,7 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--profile", action="store_true", help="also time physics and collision alone")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--phase", choices=("fixed", "free"), default="fixed", help="env phase")
     add_backend_arguments(p)
     p.add_argument(
         "--scene",
@@ -348,6 +334,7 @@ def main(argv=None) -> int:
             args.scene,
             args.backend,
             args.threads,
+            args.phase,
         )
         print(json.dumps(row) if args.json else row, flush=True)
     return 0

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import threading
+import time
 from collections.abc import Sequence
 
 import jax
@@ -278,6 +279,7 @@ class NativePhysics:
         self._qpos = slice(1, 1 + m.nq)
         self._qvel = slice(1 + m.nq, 1 + m.nq + m.nv)
         self.default_world = jnp.zeros((), jnp.int32)
+        self.rollout_seconds = 0.0  # wall time spent inside mujoco.rollout (benchmarks read it)
 
     @property
     def models(self) -> tuple[mujoco.MjModel, ...]:
@@ -432,6 +434,7 @@ class NativePhysics:
         out = np.empty((n, nstep, self._nstate))
         sens = np.empty((n, nstep, self._ns))
         with self._lock:
+            start = time.perf_counter()
             self._pool.rollout(
                 models,
                 self._datas,
@@ -442,6 +445,7 @@ class NativePhysics:
                 state=out,
                 sensordata=sens,
             )
+            self.rollout_seconds += time.perf_counter() - start
         return out, sens[:, -1]
 
     def _host_step(self, world, state, warm, ctrl) -> NativeData:

@@ -1,8 +1,9 @@
-"""graspxl_jax: GraspXL grasp-motion generation in JAX / MuJoCo MJX.
+"""graspxl_jax: GraspXL grasp-motion generation in JAX / MuJoCo (native or MJX).
 
 Data flows one way: ``hands`` / ``objects`` (CPU, MjSpec, trimesh, coacd) -> ``scene``
-(compiled once, per-world object fields) -> ``env`` (pure JAX) -> ``train`` (Brax PPO) ->
-checkpoints -> ``rollout`` / ``evaluate`` / ``export``.
+(compiled once, per-world object fields) -> ``physics`` (native MuJoCo on CPU threads, or
+MJX) -> ``env`` (pure JAX) -> ``train`` (Brax PPO) -> checkpoints -> ``evaluate`` /
+``rollout`` / ``generate``.
 """
 
 import os

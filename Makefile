@@ -52,6 +52,20 @@ RUN ?=
 train: setup
 	$(BIN)/python -m graspxl_jax.train --hand $(HAND)
 
+# A CPU-sized run (native backend, 512 worlds, 2 M-step chunks; docs/training.md, "Training on
+# the CPU") that stops between chunks after MINUTES; the same command resumes it.
+MINUTES ?= 120
+CPU_RUN ?= runs/$(HAND)-cpu
+CPU_SET := ppo.num_envs=512 curriculum.chunk_steps=2000000 curriculum.fixed_fraction=0.0 curriculum.eval_every=100
+.PHONY: train-cpu
+train-cpu: setup
+	@if [ -f $(CPU_RUN)/manifest.json ]; then \
+	  $(BIN)/python -m graspxl_jax.train --resume $(CPU_RUN) --backend native --max-minutes $(MINUTES); \
+	else \
+	  $(BIN)/python -m graspxl_jax.train --hand $(HAND) --backend native --objects objects/train.txt \
+	    --steps 24000000 --set $(CPU_SET) --out $(CPU_RUN) --max-minutes $(MINUTES); \
+	fi
+
 plot: setup
 	$(BIN)/python -m graspxl_jax.train.plot $(RUN)
 

@@ -23,6 +23,7 @@ from test_spec_rewards import (
     env_with,
     native_step_run,
     sizes,
+    spec_env,
 )
 from test_spec_success import check_success_thresholds
 
@@ -31,6 +32,15 @@ from graspxl_jax.env import REWARD_SCALES, GraspEnv, default_config
 pytestmark = pytest.mark.xdist_group(GROUP)
 
 WEIGHTED = [(p, k) for p, spec in SPEC_SCALES.items() for k, w in spec.items() if w != 0.0]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _shared_env_built_before_any_mutation():
+    """The spec files share one env and one native step (cached per process); build them here,
+    from the package as it is, so that a mutation patched in by one of these tests never leaks
+    into them (under xdist this module may run before the spec files)."""
+    spec_env()
+    native_step_run()
 
 
 # -- reward weights ---------------------------------------------------------------------------

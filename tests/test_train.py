@@ -114,6 +114,29 @@ def test_the_first_policy_acts_near_zero_with_a_small_output_scale():
     assert spread[1.0][0] > 0.3
 
 
+def test_policy_init_std_sets_the_first_action_std():
+    """``network.policy_init_std``: the untrained policy's pre-tanh std starts at that value
+    in every state to within the 0.01-scaled kernel's spread (Brax's tanh-normal std is
+    softplus(raw) + 0.001), its means still ~0;
+    None keeps softplus(0) + 0.001; a std Brax's floor cannot reach is a clear error."""
+    obs = jax.random.normal(jax.random.PRNGKey(1), (64, 20))
+    for init_std, expected in ((0.2, 0.2), (None, float(jax.nn.softplus(0.0)) + 0.001)):
+        net_cfg = train_config("mano").network
+        net_cfg.policy_init_std = init_std
+        normalizer, policy, _ = ckpt.params_template(net_cfg, 20, 6)
+        net = ckpt.network_factory(net_cfg)(
+            20, 6, preprocess_observations_fn=running_statistics.normalize
+        )
+        logits = np.asarray(net.policy_network.apply(normalizer, policy, obs))
+        std = np.asarray(jax.nn.softplus(logits[:, 6:])) + 0.001
+        np.testing.assert_allclose(std, expected, atol=0.015)  # the 0.01-scaled kernel
+        assert np.abs(logits[:, :6]).max() < 0.03
+    net_cfg = train_config("mano").network
+    net_cfg.policy_init_std = 0.0
+    with pytest.raises(GraspXLError, match="policy_init_std"):
+        ckpt.params_template(net_cfg, 20, 6)
+
+
 def test_plan_rounds_up_and_keeps_both_phases():
     cfg = _small(train_config("mano"), total=100, chunk=50)  # chunk -> 64, total -> 128
     assert [(c.phase, c.steps) for c in plan_chunks(cfg)] == [("fixed", 64), ("free", 64)]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import math
 import os
 import pathlib
 import shutil
@@ -33,7 +34,7 @@ from brax.training.agents.ppo import networks as ppo_networks
 from brax.training.types import identity_observation_preprocessor as no_preprocess
 from orbax import checkpoint as ocp
 
-from graspxl_jax.errors import CheckpointError
+from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.provenance import package_versions
 
 RUN_MANIFEST = "manifest.json"
@@ -74,7 +75,9 @@ def read_json(path: pathlib.Path) -> dict:
 def network_factory(network_cfg):
     """Brax's `make_ppo_networks` with our sizes and activation (checkpoint-friendly), the
     normalised observations clipped to ``+-network_cfg.obs_clip`` (none when 0), and the
-    policy's output layer initialised ``network_cfg.policy_output_scale`` times Brax's."""
+    policy's output layer initialised ``network_cfg.policy_output_scale`` times Brax's, and
+    its action std (pre-tanh) starting at ``network_cfg.policy_init_std`` (None: softplus(0)
+    ~ 0.69, Brax's with a scaled-down output layer)."""
     sizes = dict(
         policy_hidden_layer_sizes=tuple(network_cfg.policy_hidden_layer_sizes),
         value_hidden_layer_sizes=tuple(network_cfg.value_hidden_layer_sizes),
@@ -82,6 +85,7 @@ def network_factory(network_cfg):
     )
     clip = float(network_cfg.obs_clip)
     scale = float(network_cfg.policy_output_scale)
+    init_std = network_cfg.get("policy_init_std")
 
     def make(observation_size, action_size, preprocess_observations_fn=no_preprocess, **kw):
         pre = preprocess_observations_fn
@@ -90,22 +94,34 @@ def network_factory(network_cfg):
         nets = ppo_networks.make_ppo_networks(
             observation_size, action_size, preprocess_observations_fn=pre, **sizes, **kw
         )
-        if scale == 1.0:
+        if scale == 1.0 and init_std is None:
             return nets
         policy = nets.policy_network
-        init = functools.partial(_scaled_output_init, init=policy.init, scale=scale)
+        init = functools.partial(
+            _scaled_output_init, init=policy.init, scale=scale, init_std=init_std
+        )
         return nets.replace(policy_network=dataclasses.replace(policy, init=init))
 
     return make
 
 
-def _scaled_output_init(key, *, init, scale: float):
+def _scaled_output_init(key, *, init, scale: float, init_std: float | None = None):
     """Brax's policy init with the last layer's kernel and bias times ``scale``: near 0 the
-    initial policy's mean actions are ~0 (the env's guidance alone) and its std softplus(0)."""
+    initial policy's mean actions are ~0 (the env's guidance alone) and its std softplus(0).
+    ``init_std``: the scale half of the last bias set so that the std starts there instead
+    (Brax's tanh-normal std is ``softplus(x) + 0.001``)."""
     params = init(key)
     inner = params["params"]
     last = sorted(inner, key=lambda name: int(name.rsplit("_", 1)[-1]))[-1]
     scaled = jax.tree.map(lambda x: x * scale, inner[last])
+    if init_std is not None:
+        if not 0.001 < init_std:
+            raise GraspXLError(f"network.policy_init_std must be > 0.001, got {init_std}")
+        bias = scaled["bias"]
+        half = bias.shape[-1] // 2
+        x = float(init_std) - 0.001
+        raw = x + math.log(-math.expm1(-x))  # softplus^-1
+        scaled = {**scaled, "bias": bias.at[half:].set(raw)}
     return {**params, "params": {**inner, last: scaled}}
 
 

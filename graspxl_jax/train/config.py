@@ -80,6 +80,8 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     # instead of random state-dependent means of ~0.6 that, accumulated by the finger residual,
     # would undo the closing (1.0: Brax's init, the runs before the ninth session).
     cfg.network.policy_output_scale = 0.01
+    # The policy's action std (pre-tanh) at the start; None: softplus(0) ~ 0.69.
+    cfg.network.policy_init_std = None
 
     env = default_config("fixed").to_dict()
     del env["phase"], env["reward"]

@@ -148,6 +148,23 @@ def test_native_step_matches_mj_step(native_runs):
             np.testing.assert_allclose(d.qpos, r["qpos"][t, w], atol=1e-6, err_msg=f"{w} {t}")
 
 
+def test_stage_seconds_split_one_control_step(native_runs):
+    """``stage_seconds`` (the benchmark's profile): MuJoCo's stage timers over one control
+    step of every world, each stage >= 0 and no more than the whole step, the named stages
+    and ``other`` adding up to it; the states it stepped from are left as they were."""
+    r = native_runs["t1"]
+    env, physics = r["env"], r["env"].unwrapped.physics
+    before = np.asarray(r["final"].pipeline_state.state).copy()
+    out = physics.stage_seconds(env.world_handles(), r["final"].pipeline_state)
+    assert {"step", "collision", "constraint", "kinematics", "other"} <= set(out)
+    assert out["step"] > 0
+    for k, v in out.items():
+        if k not in ("step", "other"):
+            assert 0 <= v <= out["step"], (k, v)
+    assert sum(v for k, v in out.items() if k != "step") == pytest.approx(out["step"])
+    np.testing.assert_array_equal(np.asarray(r["final"].pipeline_state.state), before)
+
+
 def test_phase_fixed_holds_the_object_on_native(tiny):
     """Phase `fixed`: the hand closes on the object under the guidance, the object stays put."""
     import jax

@@ -197,6 +197,12 @@ def run(
     if profile and physics.name == "native":
         # The same rollout calls the timed run made (its worlds, states, PD targets, threads).
         breakdown = dict(physics_only_s=round(inside[times.index(best)], 4))
+        # MuJoCo's stage timers over one control step of every world from the final states.
+        stages = physics.stage_seconds(env.world_handles(), state.pipeline_state)
+        breakdown["stage_share"] = {
+            k: round(v / stages["step"], 3) for k, v in stages.items() if k != "step"
+        }
+        breakdown["one_thread_physics_control_steps_per_s"] = round(batch / stages["step"], 1)
     elif profile:
         breakdown = _breakdown(env, state, steps, repeats, timing_lock)
     dev = jax.devices()[0]

@@ -383,6 +383,47 @@ class NativePhysics:
             frame = _axis_angle_mat(axis, angle) @ frame
         return jnp.stack(rows)
 
+    def stage_seconds(self, world, d: NativeData) -> dict[str, float]:
+        """Where one control step's physics time goes: MuJoCo's own stage timers (seconds,
+        summed over the worlds) for ``n_substeps`` `mj_step`s of every world from its state in
+        ``d`` (leaves ``(N, ...)``) with its targets, on one thread (benchmarks; host only).
+
+        Keys: ``step`` (all of it), ``collision``, ``constraint`` (the solver), ``make``
+        (the constraint rows), ``kinematics`` (+ ``inertia``: mass matrix and factorisation),
+        ``velocity``, ``actuation``, ``advance`` (integration) and ``other`` (the rest:
+        sensors, transmission, tendons, the solver's setup).
+        """
+        world = np.asarray(world, np.int64).reshape(-1)
+        state = np.ascontiguousarray(np.asarray(d.state, np.uint32)).reshape(len(world), -1)
+        warm = np.ascontiguousarray(np.asarray(d.warmstart, np.uint32)).reshape(len(world), -1)
+        ctrl = np.asarray(d.ctrl, np.float64).reshape(len(world), -1)
+        T = mujoco.mjtTimer
+        stages = dict(
+            step=T.mjTIMER_STEP,
+            collision=T.mjTIMER_POS_COLLISION,
+            constraint=T.mjTIMER_CONSTRAINT,
+            make=T.mjTIMER_POS_MAKE,
+            kinematics=T.mjTIMER_POS_KINEMATICS,
+            inertia=T.mjTIMER_POS_INERTIA,
+            velocity=T.mjTIMER_VELOCITY,
+            actuation=T.mjTIMER_ACTUATION,
+            advance=T.mjTIMER_ADVANCE,
+        )
+        out = dict.fromkeys(stages, 0.0)
+        data = mujoco.MjData(self._models[0])
+        for w, m in enumerate(self._models_of(world)):
+            mujoco.mj_setState(m, data, state[w].view(np.float64), _FULL)
+            data.qacc_warmstart[:] = warm[w].view(np.float64)
+            data.ctrl[:] = ctrl[w]
+            for t in data.timer:
+                t.duration, t.number = 0.0, 0
+            for _ in range(self._n_substeps):
+                mujoco.mj_step(m, data)
+            for key, timer in stages.items():
+                out[key] += data.timer[int(timer)].duration
+        out["other"] = out["step"] - sum(v for k, v in out.items() if k != "step")
+        return out
+
     # -- host ----------------------------------------------------------------------------
     def _models_of(self, world: np.ndarray) -> list[mujoco.MjModel]:
         if world.size and (world.min() < 0 or world.max() >= len(self._models)):

@@ -56,15 +56,16 @@ def free_air_run():
 
 @pytest.mark.xdist_group("env-control-free-air")  # the fixture compiles once
 def test_a_constant_wrist_action_offsets_where_the_midpoint_settles(free_air_run):
-    """Zero actions settle `guidance_press` (5 mm) past the target along the palm normal; a
+    """Zero actions settle `guidance_press` (15 mm) past the target along the palm normal; a
     full backward action on the slides (hand frame: -x, against the palm normal) offsets that
-    by `action_std_wrist` (5 mm), back onto the target."""
+    by `action_std_wrist` (5 mm), to 10 mm past it."""
     cfg, _, err, *_ = free_air_run
-    assert cfg.guidance_press == cfg.action_std_wrist == 0.005
+    assert cfg.guidance_press > cfg.action_std_wrist > 0
     err = err[:, :2]  # (STEPS, 2): worlds 0 and 1
     assert (err[0] > 25.0).all()  # 30 cm back along the heading at the start
     assert abs(err[-1, 0] - 100 * cfg.guidance_press) < 0.15, err[-5:]
-    assert err[-1, 1] < 0.3, err[-5:]
+    offset = 100 * (cfg.guidance_press - cfg.action_std_wrist)
+    assert abs(err[-1, 1] - offset) < 0.15, err[-5:]
     assert np.ptp(err[-20:], axis=0).max() < 0.05  # settled, not drifting
 
 

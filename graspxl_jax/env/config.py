@@ -79,7 +79,7 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     # Wrist target this far (m) past the guidance's along the palm normal, as the PD baseline's
     # `press`: the midpoint settles that much deeper, the palm on the object's surface. MANO's
     # guidance alone on the validation trials (one checkout): 46.7 % at 5 mm, 54.0 % at 15 mm
-    # (15 trials gained, 4 lost), 55.3 % at 25 mm with 9 unstable, 35 % at 40 mm.
+    # (15 trials gained, 4 lost), 55.3 % at 25 mm with 9 unstable, 23.3 % at 40 mm.
     cfg.guidance_press = 0.015
     # Finger guidance: once the midpoint is within `close_distance` of the target (or from
     # `close_latest` of the grasp steps on), a reference pose moves `finger_guidance_step` per

@@ -66,6 +66,11 @@ train-cpu: setup
 	    --steps 24000000 --set $(CPU_SET) --out $(CPU_RUN) --max-minutes $(MINUTES); \
 	fi
 
+# Our own hands' MJCF files (hands/mano, hands/faive) from their builders.
+.PHONY: hands
+hands: setup
+	$(BIN)/python -m graspxl_jax.hands --write-files hands
+
 plot: setup
 	$(BIN)/python -m graspxl_jax.train.plot $(RUN)
 

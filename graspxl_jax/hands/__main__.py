@@ -1,4 +1,5 @@
-"""``python -m graspxl_jax.hands [--json] [--render DIR]``: the hand table (and pictures)."""
+"""``python -m graspxl_jax.hands [--json] [--render DIR] [--write-files DIR]``: the hand table
+(and pictures); ``--write-files hands`` rewrites our own hands' MJCF files (`hands.files`)."""
 
 from __future__ import annotations
 
@@ -75,8 +76,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m graspxl_jax.hands", description=__doc__)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
     parser.add_argument("--render", metavar="DIR", help="also write <DIR>/<hand>.png")
+    parser.add_argument(
+        "--write-files",
+        metavar="DIR",
+        help="write DIR/<hand>/<hand>.xml and scene.xml of our own hands (mano, faive), and stop",
+    )
     parser.add_argument("hands", nargs="*", default=list(HANDS), help="hands (default: all)")
     args = parser.parse_args(argv)
+    if args.write_files:
+        from graspxl_jax.hands.files import write_hand_files
+
+        for path in write_hand_files(args.write_files):
+            print(path)
+        return 0
     try:
         rows = [describe(n) for n in args.hands]
         if args.render:

@@ -259,6 +259,7 @@ def _add_chain(palm: mujoco.MjsBody, links: list[_Link]) -> mujoco.MjsBody:
         )
         if link.end is None:
             body.explicitinertial = True
+            body.ipos = np.zeros(3)  # unset (NaN), the compiler takes the body's `pos`
             body.mass = link.mass
             body.inertia = [4e-10, 4e-10, 3e-10]
         else:

@@ -50,7 +50,8 @@ class HandSpec:
       solver_iterations: constraint solver iterations of the hand's scenes (where
         `SceneConfig.iterations` is None). MJX's Newton solver stops there whether it has
         converged or not; a robot hand squeezing a light or thin object needs more than MANO
-        (docs/evaluation.md, "The blow-ups were the solver stopping short").
+        (docs/evaluation.md, "Decisions the evaluation made"; docs/history.md, "The blow-ups were
+        the solver stopping short").
     """
 
     name: str

@@ -319,6 +319,30 @@ def check_term_definitions(genv) -> None:
         assert t[k] == pytest.approx(v, rel=1e-4, abs=1e-7), (k, t[k], v)
 
 
+def test_object_velocity_penalties_saturate_at_their_caps():
+    """``object_speed_cap`` / ``object_spin_cap`` (ours, off by default): the object-velocity
+    and spin terms are the squared speeds up to the caps' squares and constant beyond; off (0)
+    they grow without bound."""
+    from graspxl_jax.env.rewards import reward_terms
+
+    cfg = default_config("free")
+    genv = env_with(cfg)
+    tip = jnp.asarray(np.asarray(genv._maps.fingertip_link))
+
+    def terms(vel, speed_cap, spin_cap):
+        c = default_config("free")
+        with c.unlocked():
+            c.object_speed_cap, c.object_spin_cap = speed_cap, spin_cap
+        f = features(genv, object_vel=vel)
+        t = reward_terms(f, genv._object.mass, tip, c, jnp.zeros(()), jnp.zeros(3))
+        return float(t["object_velocity"]), float(t["object_spin"])
+
+    slow, fast = [0.1, 0.0, 0.0, 1.0, 0.0, 0.0], [3.0, 4.0, 0.0, 0.0, 30.0, 40.0]
+    assert terms(slow, 1.0, 10.0) == pytest.approx((0.01, 1.0))  # under the caps: unchanged
+    assert terms(fast, 1.0, 10.0) == pytest.approx((1.0, 100.0))  # 5 m/s, 50 rad/s: capped
+    assert terms(fast, 0.0, 0.0) == pytest.approx((25.0, 2500.0))  # off: as the paper
+
+
 def _reward(genv, **kw) -> float:
     return float(genv._reward(features(genv, **kw), jnp.zeros(3))[0])
 

@@ -98,6 +98,12 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.distance_clip = 0.1  # m, distance terms saturate beyond this
     cfg.displacement_limit = 0.32  # m, phase `free`: object moved further ends the episode
     cfg.max_velocity = 100.0  # |qvel| beyond this counts as a physics blow-up
+    # The object-velocity and spin penalties saturate at these speeds (m/s, rad/s; 0: no cap).
+    # Uncapped, a thin object struck by the closing fingers spins at up to ~130 rad/s for a
+    # step: the spin term's episode sums then have a std of 98 (the contact term's: 25) and
+    # single steps of -169, which the value function cannot predict.
+    cfg.object_speed_cap = 0.0
+    cfg.object_spin_cap = 0.0
     cfg.success_lift = 0.1  # m
     cfg.success_midpoint = 0.1  # m
     cfg.objective = config_dict.ConfigDict()

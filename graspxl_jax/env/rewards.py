@@ -44,6 +44,8 @@ def reward_terms(
       goal_vel: ``(3,)`` the midpoint target's velocity (m/s): zero, or upward in the lift.
         ``object_velocity`` is the object's linear velocity relative to it, so that an
         object carried up with the target costs nothing; ``object_spin`` its angular velocity.
+        Both squared speeds saturate at ``cfg.object_speed_cap`` (m/s) and
+        ``cfg.object_spin_cap`` (rad/s) squared where those are > 0.
     """
     cap = cfg.force_cap * mass * GRAVITY
     w = jnp.where(fingertip_link, cfg.fingertip_weight, 1.0)
@@ -67,8 +69,13 @@ def reward_terms(
         rotation=f.roll_error**2,
         midpoint=(f.midpoint_error**2).sum(),
         hand_velocity=(f.wrist_vel**2).sum(),
-        object_velocity=((f.object_vel[:3] - goal_vel) ** 2).sum(),
-        object_spin=(f.object_vel[3:] ** 2).sum(),
+        object_velocity=_capped(((f.object_vel[:3] - goal_vel) ** 2).sum(), cfg.object_speed_cap),
+        object_spin=_capped((f.object_vel[3:] ** 2).sum(), cfg.object_spin_cap),
         anatomy=anatomy,
         displacement=(f.displacement > cfg.displacement_limit).astype(jnp.float32),
     )
+
+
+def _capped(squared: jax.Array, cap: float) -> jax.Array:
+    """``squared`` (a squared speed) saturating at ``cap**2``; no cap where ``cap`` <= 0."""
+    return jnp.minimum(squared, cap**2) if cap > 0 else squared

@@ -228,9 +228,10 @@ def start_data(scene, batch16):
 
 @pytest.fixture(scope="session")
 def run_batched(batch16, start_data):
-    """The one compiled batched rollout: ``model_v -> (final data, per-step outputs)``."""
+    """The one compiled batched rollout: ``(model_v, start data) -> (final data, per-step
+    outputs)``; the start defaults to the drop's."""
     run = jax.jit(jax.vmap(_rollout, in_axes=(batch16.in_axes, None)))
-    return lambda model_v: jax.device_get(run(model_v, start_data))
+    return lambda model_v, start=start_data: jax.device_get(run(model_v, start))
 
 
 @pytest.fixture(scope="session")
@@ -511,3 +512,67 @@ def test_k16_batch_settles_without_nan(scene, batched_run):
     assert (pose[:, 2] > scene.config.table_top).all()
     assert (pose[:, 2] < scene.config.table_top + DROP).all()
     assert (np.abs(pose[:, :2]) < 0.05).all()  # some random shapes roll, slowly
+
+
+# ---------------------------------------------------------------- isolation under hand contact
+PRESS_TARGET = 0.055  # m above the table top: the wrist's PD target in the press
+PRESS_ROWS = np.array([0, 3, 2, 1, *range(15, 3, -1)])  # worlds 0, 2 keep their objects
+
+
+def _press_start(scene, template):
+    """The drop with the hand palm down over the object (wrist_ry = pi/2 turns the palm normal
+    to -z; the palm box spans x in [-4, 4] cm, y in [-4, 4] cm, its underside 1 cm below the
+    wrist), starting 8 cm above the table top and driven down to `PRESS_TARGET`: its underside
+    5 mm into every object taller than 4.5 cm at rest (the box, the cluster, the ball, ...),
+    while the dumbbell (3 cm) and the small random objects stay clear of it."""
+    ix, m = scene.index, scene.mj_model
+    top = scene.config.table_top
+    qpos = np.array(m.qpos0)
+    qpos[list(ix.wrist_qpos_adr)] = [-0.04, 0.0, top + 0.09, 0.0, np.pi / 2, 0.0]
+    qpos[ix.object_qpos_adr + 2] = top + DROP
+    ctrl = np.zeros(m.nu)
+    ctrl[list(ix.wrist_actuator_ids)] = [-0.04, 0.0, top + PRESS_TARGET, 0.0, np.pi / 2, 0.0]
+    return template.replace(
+        qpos=jnp.asarray(qpos, template.qpos.dtype), ctrl=jnp.asarray(ctrl, template.ctrl.dtype)
+    )
+
+
+@pytest.fixture(scope="session")
+def press_runs(scene, batch16, start_data, run_batched):
+    """The compiled batch from the press: every world its own object, then `PRESS_ROWS`."""
+    start = _press_start(scene, start_data)
+    model_v = jax.tree.map(
+        lambda x, a: x if a is None else x[jnp.asarray(PRESS_ROWS)], batch16.models, batch16.in_axes
+    )
+    return run_batched(batch16.model_v, start), run_batched(model_v, start)
+
+
+def _hand_object_touches(scene, run) -> np.ndarray:
+    """``(N, T)`` number of touching hand-object contacts per world and step."""
+    _, (_, dist, geom) = run
+    hand, pieces = np.array(scene.index.hand_geom_ids), np.array(scene.index.piece_geom_ids)
+    g0, g1 = geom[..., 0], geom[..., 1]
+    pair = (np.isin(g0, hand) & np.isin(g1, pieces)) | (np.isin(g1, hand) & np.isin(g0, pieces))
+    return (pair & (dist < TOUCH)).sum(-1)
+
+
+def test_batched_worlds_are_isolated_under_hand_contact(scene, batched_run, press_runs):
+    """With the palm pressing on the object (measured: touching from step ~25 on, 173 and 178
+    of the 200 steps in worlds 0 and 2), worlds 0 and 2 are bit-identical whatever the other
+    14 worlds hold (exact, as the drop's isolation). Two checks that the test can fail: the
+    press changes the object's motion (its rest pose differs from the hand-free drop's by more
+    than a millimetre), and a world given another object (world 3: the ball, then the dumbbell
+    that stays clear of the palm) moves its hand otherwise."""
+    own, other = press_runs
+    assert list(PRESS_ROWS[[0, 2]]) == [0, 2] and sorted(PRESS_ROWS) == list(range(16))
+    touches = _hand_object_touches(scene, own)
+    for w in (0, 2):
+        assert (touches[w] > 0).sum() >= 100, (w, (touches[w] > 0).sum())
+        for a, b in zip(jax.tree.leaves(own), jax.tree.leaves(other), strict=True):
+            np.testing.assert_array_equal(a[w], b[w])
+        pressed, free = _object_pose(scene, own[1][0][w]), _object_pose(scene, batched_run[1][0][w])
+        assert np.abs(pressed[-1, :3] - free[-1, :3]).max() > 1e-3, w
+    assert (_hand_object_touches(scene, other)[3] == 0).all() and (touches[3] > 0).any()
+    hand = list(scene.index.wrist_qpos_adr) + list(scene.index.finger_qpos_adr)
+    moved = np.abs(own[1][0][3][:, hand] - other[1][0][3][:, hand]).max()
+    assert moved > 1e-4, moved

@@ -277,3 +277,61 @@ def test_backends_agree_in_free_air(oracle):
         np.testing.assert_allclose(got[:, hand], want[:, hand], atol=1e-4, err_msg=f"step {t}")
         o = r.scene.index.object_qpos_adr
         np.testing.assert_allclose(got[:, o : o + 3], want[:, o : o + 3], atol=1e-4)
+
+
+# ---------------------------------------------------------------- isolation under hand contact
+def test_worlds_are_isolated_under_hand_contact(tiny):
+    """The env's own grasp (guidance, policy acting 0, phase `free`), the hand starting 5 cm
+    from its target so it touches the object from the first steps (measured: every step of
+    the 40 in world 0), two rollout threads (each `MjData` steps several worlds in turn).
+    World 0 holds box ``a`` in three batches whose other worlds differ: worlds 1 (``b``, then
+    the capsule) and 2 (``a``); its trajectory is bit-identical in both (exact: the same C code
+    on the same inputs). And the test can fail: world 0 given box ``b`` instead moves otherwise
+    (by more than a centimetre), so its trajectory does depend on the object it touches.
+
+    One compiled program serves the three batches: `WorldBatch.view` takes the worlds' handles
+    and object data as arguments and `NativePhysics.use_models` swaps the models in."""
+    import jax
+    import jax.numpy as jnp
+
+    _, scene = tiny
+    a, b, c = box_asset("a"), box_asset("b", (0.02, 0.04, 0.03)), capsule_asset("c")
+    cfg = default_config("free")
+    with cfg.unlocked():
+        cfg.start_distance = 0.05
+    assignment = np.array([0, 1, 0])
+    envs = {
+        k: make_batched_env(scene, assets, 3, cfg, assignment, backend="native", threads=2)
+        for k, assets in (("ab", [a, b]), ("ac", [a, c]), ("bb", [b, b]))
+    }
+    base = envs["ab"]
+    steps = 40
+
+    @jax.jit
+    def run(handles, objects, key):
+        env = base.view(handles, objects)
+
+        def body(s, _):
+            s = env.step(s, jnp.zeros((env.n_worlds, env.action_size)))
+            return s, (s.pipeline_state.qpos, s.metrics["n_contacts"], s.done)
+
+        return jax.lax.scan(body, env.reset(key), None, length=steps)[1]
+
+    out = {}
+    physics = base.unwrapped.physics
+    own_models = physics.models
+    try:
+        for k, env in envs.items():
+            physics.use_models(env.unwrapped.physics.models)
+            out[k] = jax.tree.map(
+                np.asarray, run(env.world_handles(), env.objects, jax.random.PRNGKey(0))
+            )
+    finally:
+        physics.use_models(own_models)
+    (q_ab, n_ab, done_ab), (q_ac, n_ac, _), (q_bb, _, _) = out["ab"], out["ac"], out["bb"]
+    assert done_ab.max() == 0.0 and np.isfinite(q_ab).all()
+    assert (n_ab[:, 0] > 0).sum() >= steps // 2 and (n_ac[:, 0] > 0).sum() >= steps // 2
+    np.testing.assert_array_equal(q_ab[:, 0], q_ac[:, 0])
+    np.testing.assert_array_equal(q_ab[:, 2], q_ac[:, 2])
+    assert np.abs(q_ab[:, 1] - q_ac[:, 1]).max() > 1e-3  # the neighbour did differ
+    assert np.abs(q_ab[:, 0] - q_bb[:, 0]).max() > 1e-2  # world 0's object matters to it

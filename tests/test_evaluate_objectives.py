@@ -181,9 +181,20 @@ def test_training_and_validation_lists():
         assert any("/gso/" in n for n in others)
     sources = data.resolve_sources([str(ROOT / "objects" / "train.txt")])
     assert len(sources) == len(train)
-    if data.DEFAULT_DATA_ROOT.is_dir():
-        missing = [s for s in sources if not s.startswith("procedural:") and not os.path.exists(s)]
-        assert not missing
+
+
+@pytest.mark.skipif(
+    not data.DEFAULT_DATA_ROOT.is_dir(),
+    reason=f"no object data beside the repo ({data.DEFAULT_DATA_ROOT})",
+)
+@pytest.mark.parametrize("split", ["train.txt", "validation.txt"])
+def test_listed_meshes_exist_beside_the_repo(split):
+    """Every non-procedural source of the training and validation lists resolves to a file
+    under ../shared (skipped, not passed, where that data is absent)."""
+    sources = data.resolve_sources([str(ROOT / "objects" / split)])
+    meshes = [s for s in sources if not s.startswith("procedural:")]
+    missing = [s for s in meshes if not os.path.exists(s)]
+    assert meshes and not missing, missing[:5]
 
 
 def test_load_policy_restores_params_and_acts(tmp_path):

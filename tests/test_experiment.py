@@ -70,6 +70,15 @@ def test_every_config_loads_and_its_overrides_apply():
     assert rows["t2-pd-mesh"].paper["success"] == 21.9
 
 
+@pytest.mark.skipif(not SHARED.is_dir(), reason=f"no object data beside the repo ({SHARED})")
+def test_mesh_rows_name_files_that_exist():
+    """Every mesh of the paper's mesh rows is a file in ../shared/objects (skipped, not passed,
+    where that data is absent)."""
+    mesh = expand_set(CATALOGUE.rows["t2-ours-mesh"].objects)
+    missing = [m for m in mesh if not (ROOT / m).is_file()]
+    assert len(mesh) == 90 and not missing, missing[:5]
+
+
 def test_object_sets_are_disjoint_and_part_labels_exist():
     from graspxl_jax.objects import make_procedural
 
@@ -83,8 +92,6 @@ def test_object_sets_are_disjoint_and_part_labels_exist():
     mesh = expand_set(CATALOGUE.rows["t2-ours-mesh"].objects)
     assert len(procedural) == 120 and len(mesh) == 90
     assert all(m.startswith("../shared/objects/pybullet_random_urdfs/") for m in mesh)
-    if SHARED.is_dir():
-        assert all((ROOT / m).is_file() for m in mesh)
     for family, selector in train.graspable.items():
         parts = set(make_procedural(f"{family}-0110").part_names)
         named = selector.get("part") or selector["not"]["part"]

@@ -3,6 +3,7 @@
 Tolerances: 1e-5 on orthonormality, frames and quaternion matrices; 1e-4 rad on rotation
 vectors away from pi; within 1.2e-3 rad of pi (axis sign ambiguous, float32 arccos
 ill-conditioned) the rotation vectors are compared as rotations, to 5e-3.
+Hypothesis runs derandomised (`SETTINGS`), so CI is repeatable.
 """
 
 import jax
@@ -15,7 +16,9 @@ from scipy.spatial.transform import Rotation
 
 from graspxl_jax import rotations as rot
 
-SETTINGS = settings(max_examples=150, deadline=None)
+# Derandomised (examples seeded from each test's own hash) and no example database: every run,
+# on CI or here, tries the same 150 examples, so a pass or a failure is repeatable.
+SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None)
 
 _frame = jax.jit(rot.heading_roll_frame)
 _roll = jax.jit(rot.roll_about)

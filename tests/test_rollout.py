@@ -102,6 +102,44 @@ def test_metrics_video_and_cli_output(run, capsys):
     assert set(scene.geometry) == {"hand", "object"}
 
 
+def test_the_saved_frame_is_the_saved_motion_rendered(run, motion, simulator):
+    """``frame.png`` (the video's frame at 85 % of the motion, lossless) is `mujoco.Renderer`'s
+    own render of the saved ``qpos`` of each world at that frame, the worlds tiled left to
+    right (K = 2: one row of two), with the video's camera and headlight (`video.motion_camera`
+    and `video.lit`: presentation choices, reused). Tolerance: one GL pipeline on the same
+    inputs, so at most 0.1 % of the pixels may differ by more than 8 levels (of 255; measured:
+    identical with EGL). And the check can fail: the first frame (the hand still 30 cm away)
+    misses on over 1 % of them (measured 3.9 %)."""
+    from PIL import Image
+
+    frame = np.asarray(Image.open(run[0] / "frame.png").convert("RGB")).astype(int)
+    qpos = motion["qpos"]  # (K, F, nq)
+    assert qpos.shape[:2] == (K, T + 1)
+    height, width = frame.shape[0], frame.shape[1] // K
+    assert frame.shape == (height, K * width, 3)
+    shown = min(T, int(0.85 * (T + 1)))
+    model = video.lit(simulator.env.unwrapped.scene.mj_model)
+    data = mujoco.MjData(model)
+    renderer = mujoco.Renderer(model, height=height, width=width)
+
+    def tiles(t: int) -> np.ndarray:
+        out = []
+        for w in range(K):
+            data.qpos[:] = qpos[w, t]
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=video.motion_camera(motion, w))
+            out.append(renderer.render().copy())
+        return np.concatenate(out, axis=1).astype(int)
+
+    try:
+        want, first = tiles(shown), tiles(0)
+    finally:
+        renderer.close()
+    assert frame.std() > 10  # a picture, not a blank
+    assert (np.abs(frame - want).max(-1) > 8).mean() < 1e-3
+    assert (np.abs(frame - first).max(-1) > 8).mean() > 1e-2
+
+
 def test_a_world_that_blew_up_shows_its_last_valid_frame(motion, simulator):
     """A world whose last frames are NaN (a physics blow-up) holds its last finite frame in the
     video and the GraspXL layout, instead of failing on a zero quaternion; the others are

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -94,6 +95,24 @@ def test_resume_after_sigkill(tmp_path):
     bad = _cli(tmp_path, "--resume", str(run), "--set", "ppo.learning_rate=1e-3")
     out, _ = bad.communicate(timeout=120)
     assert bad.returncode == 2 and "learning_rate" in out, out
+
+    # A copy whose first chunk has its parameter files truncated (a copy stopped short): the
+    # resume, which starts from those params, is refused with a clear error before training.
+    damaged = tmp_path / "damaged"
+    shutil.copytree(run, damaged)
+    data = [
+        p
+        for p in ckpt.chunk_dir(damaged, 64).rglob("*")
+        if p.is_file() and p.parent.name == "d"  # orbax's array data
+    ]
+    assert data
+    for p in data:
+        p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])
+    truncated = _cli(tmp_path, "--resume", str(damaged))
+    out, _ = truncated.communicate(timeout=300)
+    assert truncated.returncode == 2, out
+    assert f"cannot read the params of checkpoint {ckpt.chunk_dir(damaged, 64)}" in out, out
+    assert "Traceback" not in out, out
 
     second = _cli(tmp_path, "--resume", str(run))
     out, _ = second.communicate(timeout=400)

@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 HAND ?= mano
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: setup test test-slow lint format bench-objects
+.PHONY: setup test test-slow test-all lint format bench-objects
 
 setup: $(STAMP)
 
@@ -31,9 +31,13 @@ sysdeps:
 test: setup sysdeps
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" --nbmake --nbmake-timeout=900 tests notebooks
 
-# End-to-end PPO tests (CPU learning test, SIGKILL + resume): ~10 minutes on 2 cores.
+# The slow end-to-end tests (PPO learning test, SIGKILL + resume, the tiny experiment, the
+# backends' PD agreement): ~MINUTES_SLOW minutes on 2 cores.
 test-slow: setup
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m slow tests
+
+# Everything, what CI runs (.ci/run): `make test`, then `make test-slow`.
+test-all: test test-slow
 
 lint: setup
 	$(BIN)/ruff check graspxl_jax tests bench

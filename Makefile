@@ -32,11 +32,11 @@ test: setup sysdeps
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m "not slow" --nbmake --nbmake-timeout=900 tests notebooks
 
 # The slow end-to-end tests (PPO learning test, SIGKILL + resume, the tiny experiment, the
-# backends' PD agreement): ~MINUTES_SLOW minutes on 2 cores.
+# backends' PD agreement): ~5 minutes on 2 quiet cores (docs/training.md, "Tests").
 test-slow: setup
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m slow tests
 
-# Everything, what CI runs (.ci/run): `make test`, then `make test-slow`.
+# Everything, what CI runs (.ci/run): `make test`, then `make test-slow`; ~14 minutes.
 test-all: test test-slow
 
 lint: setup

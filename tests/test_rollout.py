@@ -93,13 +93,17 @@ def test_metrics_video_and_cli_output(run, capsys):
     assert summary["summary"]["n"] == K and len(summary["worlds"]) == K
     assert summary["controller"]["controller"] == "pd" and summary["episode_steps"] == T
     assert (out / "video.gif").stat().st_size > 1000
-    if video.ffmpeg_path() is not None:
-        assert (out / "video.mp4").stat().st_size > 1000
     # Per-frame GLB scenes: one per frame and world, with a hand and an object node.
     glbs = sorted((out / "meshes").rglob("*.glb"))
     assert len(glbs) == K * (T + 1)
     scene = trimesh.load(glbs[-1])
     assert set(scene.geometry) == {"hand", "object"}
+
+
+@pytest.mark.skipif(video.ffmpeg_path() is None, reason="no ffmpeg: the CLI writes no MP4")
+def test_the_mp4_is_written(run):
+    """With an ffmpeg, the CLI writes the MP4 beside the GIF (skipped, not passed, without)."""
+    assert (run[0] / "video.mp4").stat().st_size > 1000
 
 
 def test_the_saved_frame_is_the_saved_motion_rendered(run, motion, simulator):

@@ -77,11 +77,15 @@ def enable_compile_cache() -> None:
         jax.config.update("jax_compilation_cache_dir", str(cache))
 
 
-def run(args) -> dict:
-    """Roll out as the CLI's arguments say; returns the files written by role."""
-    from graspxl_jax.rollout.generate import check_inputs, generate
+def inputs_from_args(args):
+    """The checked `Inputs` of the CLI's parsed arguments (what `run` rolls out; the app too).
 
-    inputs = check_inputs(
+    Raises:
+      GraspXLError: (a subclass for) the first bad input.
+    """
+    from graspxl_jax.rollout.generate import check_inputs
+
+    return check_inputs(
         hand=args.hand,
         policy=args.policy,
         object_path=args.object,
@@ -96,6 +100,13 @@ def run(args) -> dict:
         backend=args.backend,
         threads=args.threads,
     )
+
+
+def run(args) -> dict:
+    """Roll out as the CLI's arguments say; returns the files written by role."""
+    from graspxl_jax.rollout.generate import generate
+
+    inputs = inputs_from_args(args)
     result = generate(
         inputs,
         args.out,

@@ -239,6 +239,7 @@ def generate(
     cache_dir=None,
     progress: bool = True,
     log=print,
+    on_step=None,
 ) -> RolloutResult:
     """Roll out K objectives on one object and write everything to ``out_dir``.
 
@@ -253,6 +254,7 @@ def generate(
       export_graspxl: write the GraspXL layout; mesh_format: per-frame meshes, or None.
       cache_dir: the objects cache (default: the pipeline's).
       progress: show a progress bar; log: where notes go (None: nowhere).
+      on_step: called with ``(steps done, T)`` as the batch advances (`Simulator.run`).
     """
     log = log or (lambda *a, **k: None)
     if inputs.choice.warning:
@@ -263,7 +265,7 @@ def generate(
     times["build_s"] = time.perf_counter() - t0
     objective = rollout_objectives(sim.env, asset.id, inputs.user, inputs.seed)
     t0 = time.perf_counter()
-    frames = sim.run(objective, inputs.seed, progress=progress)
+    frames = sim.run(objective, inputs.seed, progress=progress, on_step=on_step)
     times["simulate_s"] = time.perf_counter() - t0
     cfg = inputs.config
     meta = dict(

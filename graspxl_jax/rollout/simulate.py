@@ -109,6 +109,7 @@ class Simulator:
         seed: int = 0,
         actions: np.ndarray | None = None,
         progress: bool = False,
+        on_step: Callable[[int, int], None] | None = None,
     ) -> dict[str, np.ndarray]:
         """One batch of episodes: the controller's (``actions`` None) or replayed actions.
 
@@ -117,6 +118,7 @@ class Simulator:
           seed: the reset key's seed (kept in ``state.info``; the reset is deterministic).
           actions: ``(T, N, U)`` actions to apply instead of the controller's.
           progress: show a progress bar.
+          on_step: called with ``(steps done, T)`` after each chunk (e.g. a page's progress).
 
         Returns:
           Every key of `frame_of`, time-major NumPy with ``T + 1`` frames (``(T + 1, N, ...)``);
@@ -140,6 +142,8 @@ class Simulator:
             state, frames = self.advance(state, jnp.asarray(actions[i : i + self.chunk]), flag)
             parts.append(jax.tree.map(np.asarray, frames))
             bar.update(self.chunk)
+            if on_step is not None:
+                on_step(i + self.chunk, self.n_steps)
         bar.close()
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 

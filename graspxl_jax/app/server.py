@@ -1,0 +1,732 @@
+"""`GraspApp`: the page (a viser server) and its Python API.
+
+Every control of the page calls one public method of `GraspApp` (``load_object``,
+``set_heading``, ``toggle_part``, ``run``, ``export``, ...), and tests call the same methods.
+A method that is given a bad input shows the error in the page (``app.error``, the red line at
+the top of the panel, and a notification) and returns False; the previous choices stay, so the
+app keeps working.
+
+What a choice means is the rollout CLI's: the app holds a `Choices` (the CLI's flags), checks
+it with the CLI's parser and `graspxl_jax.rollout.check_inputs`, prepares the object with
+`graspxl_jax.rollout.build` and previews the objectives with
+`graspxl_jax.rollout.rollout_objectives` (the sampled arrows, the default midpoint), and runs
+`graspxl_jax.rollout.generate`, which writes the CLI's files into the output folder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import pathlib
+import threading
+import time
+import traceback
+
+import numpy as np
+
+from graspxl_jax.app import geometry, view
+from graspxl_jax.app.choices import Choices, unit_heading
+from graspxl_jax.errors import GraspXLError
+from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
+
+log = logging.getLogger(__name__)
+
+CLICK_MODES = ("heading", "midpoint", "graspable part", "paint graspable")
+"""What a click on the object sets: the heading (approach that point, against its face's
+normal), the midpoint (that point), toggles the clicked part's graspability, or paints a
+graspable spot (a sphere of the brush radius)."""
+
+CONTROLLERS = {
+    "shipped policy (else PD baseline)": None,
+    "PD baseline": "pd",
+    "policy directory": "dir",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Prepared:
+    """The object and batch of the current choices, and their objectives (nothing compiled).
+
+    Attributes:
+      key: what the batch depends on (a change rebuilds it).
+      asset: the prepared object; geo: how the page draws it.
+      env: the batch; objective: its K objectives (NumPy leaves ``(K, ...)``).
+      rest: ``(7,)`` the object's rest pose, pos + w,x,y,z.
+      warning: the controller's note (e.g. no shipped policy yet), or None.
+    """
+
+    key: tuple
+    asset: object
+    geo: view.ObjectGeometry
+    env: object
+    objective: object
+    rest: np.ndarray
+    warning: str | None
+
+
+@dataclasses.dataclass(frozen=True)
+class Playback:
+    """A run's frames as the page shows them.
+
+    Attributes:
+      bodies: ``(K, F, B, 7)`` world poses of the hand's bodies; objects: ``(K, F, 7)``.
+      dt: seconds per frame.
+    """
+
+    bodies: np.ndarray
+    objects: np.ndarray
+    dt: float
+
+
+def batch_key(choices: Choices, inputs) -> tuple:
+    """What `graspxl_jax.rollout.build` depends on."""
+    selector = json.dumps(choices.graspable, sort_keys=True)
+    return (
+        choices.hand,
+        choices.policy,
+        inputs.source,
+        selector,
+        choices.num,
+        choices.overrides,
+        inputs.backend,
+        choices.threads,
+        choices.object_cache,
+    )
+
+
+class GraspApp:
+    """The page and its state. ``GraspApp(Choices(...), port=P)`` starts serving at once.
+
+    Attributes:
+      server: the `viser.ViserServer`; url: its address.
+      choices: the committed choices (the rollout CLI's flags, `Choices.command_line`).
+      error: the message shown in the page, or None.
+      status: the status line; result: the last `graspxl_jax.rollout.RolloutResult` or None.
+      out_dir: where a run writes the CLI's files and the export its MP4.
+    """
+
+    def __init__(
+        self,
+        choices: Choices | None = None,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        out_dir: str | pathlib.Path = "app_out",
+    ):
+        import viser
+
+        self.server = viser.ViserServer(host=host, port=port, label="graspxl_jax", verbose=False)
+        self.out_dir = pathlib.Path(out_dir)
+        self.choices = choices or Choices()
+        self.error: str | None = None
+        self.status = ""
+        self.result = None
+        self.result_choices: Choices | None = None
+        self.playback: Playback | None = None
+        self.prepared: Prepared | None = None
+        self.parts: list[str] | None = None  # picked graspable parts (None: not restricted)
+        self.spots: list[tuple[tuple, float]] = []  # painted spots (source frame)
+        self._lock = threading.RLock()
+        self._run_lock = threading.Lock()
+        self._syncing = False
+        self._hand_handles: dict = {}
+        self._frame = (0, 0)
+        self._playing = threading.Event()
+        self._closed = threading.Event()
+        self._build_gui()
+        view.draw_table(self.server.scene)
+        self._heading = view.draw_heading_gizmo(self.server.scene, self._heading_dragged)
+        self._midpoint = view.draw_midpoint_gizmo(self.server.scene, self._midpoint_dragged)
+        self._object_frame = None
+        self.apply(self.choices)
+        threading.Thread(target=self._play_loop, daemon=True).start()
+
+    # -- public API: every page control calls one of these --------------------------------
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.server.get_host()}:{self.server.get_port()}"
+
+    def apply(self, choices: Choices) -> bool:
+        """Check, prepare and preview ``choices``; on success they become the app's.
+
+        Returns:
+          True when applied; False when the page now shows why not (nothing else changed).
+        """
+        return self._attempt(lambda: choices)
+
+    def update(self, **changes) -> bool:
+        """`apply` the current choices with ``changes`` (any `Choices` field)."""
+        return self._attempt(lambda: self.choices.replace(**changes))
+
+    def load_object(self, path: str | None = None, name: str | None = None) -> bool:
+        """Load a mesh file or a built-in object (``mug-0000``, ``procedural:bottle-0003``);
+        the graspable choice and midpoint are reset (they belong to the old object)."""
+        if path is not None and str(path).startswith(PROCEDURAL_PREFIX):
+            path, name = None, str(path)
+        ok = self._attempt(
+            lambda: self.choices.replace(
+                object_path=None if path is None else str(path),
+                object_name=None if path is not None else name,
+                graspable=None,
+                midpoint=None,
+            ),
+            parts=None,
+            spots=[],
+        )
+        if ok:
+            self._frame_camera()
+        return ok
+
+    def upload(self, filename: str, content: bytes) -> bool:
+        """Save an uploaded mesh under ``<out_dir>/uploads/`` and load it."""
+        folder = self.out_dir / "uploads"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / pathlib.Path(filename).name
+        path.write_bytes(content)
+        return self.load_object(path=str(path))
+
+    def set_heading(self, heading=None) -> bool:
+        """The approach direction ``(3,)`` (world frame; normalised), or None to sample."""
+        return self._attempt(
+            lambda: self.choices.replace(heading=None if heading is None else unit_heading(heading))
+        )
+
+    def heading_towards(self, point, normal) -> bool:
+        """Heading of a click on the surface: approach ``point (3,)`` against its face's
+        outward ``normal (3,)`` (both world frame)."""
+        return self.set_heading(-np.asarray(normal, np.float64))
+
+    def set_rotation(self, roll: float | None = None) -> bool:
+        """The wrist roll about the heading (rad), or None (sampled / the narrowest width)."""
+        return self._attempt(
+            lambda: self.choices.replace(rotation=None if roll is None else float(roll))
+        )
+
+    def set_midpoint(self, midpoint=None) -> bool:
+        """The target hand midpoint ``(3,)`` (world, m; within 5 cm of the object), or None."""
+        return self._attempt(
+            lambda: self.choices.replace(
+                midpoint=None if midpoint is None else tuple(float(x) for x in midpoint)
+            )
+        )
+
+    def set_graspable(self, selector: dict | list | str | None) -> bool:
+        """A graspable-area selector (`graspxl_jax.objects.areas`; JSON text, dict or list),
+        or None for the object's own labels. Picked parts and painted spots are forgotten."""
+        from graspxl_jax.objects import parse_selector
+
+        return self._attempt(
+            lambda: self.choices.replace(graspable=parse_selector(selector or None)),
+            parts=None,
+            spots=[],
+        )
+
+    def toggle_part(self, part: str) -> bool:
+        """Make ``part`` graspable if it is not, else not graspable (all parts are at first)."""
+        names = list(self.prepared.geo.part_names) if self.prepared else [part]
+        parts = list(names if self.parts is None else self.parts)
+        parts = [p for p in parts if p != part] if part in parts else [*parts, part]
+        parts = [p for p in names if p in parts]
+        return self._pick(None if parts == names and not self.spots else parts, self.spots)
+
+    def paint(self, point, radius: float = 0.015) -> bool:
+        """Add a graspable spot: the surface within ``radius`` (m) of ``point (3,)`` (world).
+
+        The first spot restricts the graspable area to the spots (and the picked parts)."""
+        p = self.prepared
+        if p is None:
+            return self._fail("load an object first")
+        local = geometry.to_object(np.asarray(point, np.float64)[None], p.rest[:3], p.rest[3:])
+        centre = geometry.to_source(local, p.asset)[0]
+        scale = float(p.asset.meta.get("scale", 1.0))
+        parts = [] if self.parts is None else self.parts
+        return self._pick(parts, [*self.spots, (tuple(centre), radius / scale)])
+
+    def clear_graspable(self) -> bool:
+        """Back to the object's own graspable labels."""
+        return self._pick(None, [])
+
+    def run(self) -> object | None:
+        """Roll out the current choices (blocking): `graspxl_jax.rollout.generate` into
+        ``out_dir`` (``motion.npz``, ``metrics.json``, ``graspxl/``; no video). The page's
+        progress bar follows the K worlds' steps, then the motion plays.
+
+        Returns:
+          The `RolloutResult`, or None when the page shows an error.
+        """
+        from graspxl_jax.rollout import generate
+
+        if not self._run_lock.acquire(blocking=False):
+            self._fail("a run is already in progress")
+            return None
+        try:
+            choices = self.choices
+            self._set_run_enabled(False)
+            self._clear_error()
+            self._progress(0.0, f"preparing {choices.num} world(s) ...")
+            start = time.perf_counter()
+            inputs = choices.inputs()
+            notes = []
+            result = generate(
+                inputs,
+                self.out_dir,
+                render=False,
+                cache_dir=choices.object_cache,
+                progress=False,
+                log=notes.append,
+                on_step=lambda done, total: self._progress(
+                    done / total, f"simulating {choices.num} world(s): step {done} of {total}"
+                ),
+            )
+            self._show_result(result, choices, time.perf_counter() - start, notes)
+            return result
+        except GraspXLError as e:
+            self._fail(str(e))
+            return None
+        except Exception as e:  # never a traceback in the page
+            log.error("run failed:\n%s", traceback.format_exc())
+            self._fail(f"internal error ({type(e).__name__}): {e}")
+            return None
+        finally:
+            self._progress(None)
+            self._set_run_enabled(True)
+            self._run_lock.release()
+
+    def run_in_background(self) -> threading.Thread:
+        """`run` in a thread (what the Run button does)."""
+        thread = threading.Thread(target=self.run, daemon=True)
+        thread.start()
+        return thread
+
+    def export(self, video: bool = True, size: tuple[int, int] = (640, 480)) -> dict:
+        """The last run's files in ``out_dir``, with ``video.mp4`` rendered now (`video`).
+
+        Returns:
+          Paths by role (``motion``, ``metrics``, ``graspxl``, ``video``); empty when the page
+          shows an error (no run yet, no ffmpeg).
+        """
+        from graspxl_jax.app.video import render_following
+        from graspxl_jax.rollout.video import write_mp4
+
+        if self.result is None:
+            self._fail("nothing to export yet: press Run first")
+            return {}
+        paths = {k: v for k, v in self.result.paths.items() if k in ("motion", "metrics")}
+        paths["graspxl"] = self.out_dir / "graspxl"
+        if video:
+            self._progress(0.0, "rendering the video ...")
+            try:
+                model = self.result.simulator.env.unwrapped.scene.mj_model
+                frames = render_following(model, self.result.motion, *size)
+                paths["video"] = write_mp4(self.out_dir / "video.mp4", frames)
+            except RuntimeError as e:
+                self._fail(str(e))
+                return {}
+            finally:
+                self._progress(None)
+        self._set_status(f"exported to {self.out_dir}/: " + ", ".join(sorted(paths)))
+        return paths
+
+    def show(self, world: int = 0, frame: int = 0) -> None:
+        """Show frame ``frame`` of world ``world`` of the last run (hand and object)."""
+        p = self.playback
+        if p is None:
+            return
+        world = int(np.clip(world, 0, len(p.bodies) - 1))
+        frame = int(np.clip(frame, 0, p.bodies.shape[1] - 1))
+        self._frame = (world, frame)
+        view.show_frame(
+            self.server, self._hand_handles, p.bodies[world, frame], self._object_frame,
+            p.objects[world, frame],
+        )  # fmt: skip
+        self._sync(self._gui["frame"], frame)
+        self._sync(self._gui["world"], str(world))
+
+    def close(self) -> None:
+        """Stop serving."""
+        self._closed.set()
+        self.server.stop()
+
+    # -- state changes ----------------------------------------------------------------------
+
+    def _attempt(self, make, parts=..., spots=...) -> bool:
+        """Apply the choices ``make()`` returns; show any error instead (nothing changes)."""
+        with self._lock:
+            try:
+                choices = make()
+                prepared = self._prepare(choices)
+            except GraspXLError as e:
+                return self._fail(str(e))
+            except Exception as e:  # never a traceback in the page
+                log.error("update failed:\n%s", traceback.format_exc())
+                return self._fail(f"internal error ({type(e).__name__}): {e}")
+            old = self.prepared
+            self.choices, self.prepared = choices, prepared
+            if parts is not ...:
+                self.parts = parts
+            if spots is not ...:
+                self.spots = spots
+            if old is None or old.asset.id != prepared.asset.id or old.geo is not prepared.geo:
+                self._draw_object()
+            self._draw_objective()
+            self._clear_error()
+            self._sync_gui()
+            self._set_status(prepared.warning or "ready")
+            return True
+
+    def _pick(self, parts: list[str] | None, spots: list) -> bool:
+        """Apply the graspable selector of picked ``parts`` and painted ``spots``."""
+        selector = geometry.selector_of(parts, spots)
+        return self._attempt(
+            lambda: self.choices.replace(graspable=selector), parts=parts, spots=spots
+        )
+
+    def _prepare(self, choices: Choices) -> Prepared:
+        """Check ``choices`` and build (or reuse) their batch; preview the objectives."""
+        from graspxl_jax.rollout import build, rollout_objectives
+
+        inputs = choices.inputs()
+        key = batch_key(choices, inputs)
+        old = self.prepared
+        if old is not None and old.key == key:
+            asset, env, geo = old.asset, old.env, old.geo
+        else:
+            self._set_status(f"preparing {inputs.source} for {choices.hand} ...")
+            asset, sim = build(inputs, cache_dir=choices.object_cache)
+            env = sim.env
+            same = old is not None and old.asset.id == asset.id
+            geo = old.geo if same else view.object_geometry(asset)
+        objective = rollout_objectives(env, asset.id, inputs.user, inputs.seed)
+        objective = type(objective)(*(np.asarray(x) for x in objective))
+        rest = np.concatenate([np.asarray(env.objects.rest_pos[0]), env.objects.rest_quat[0]])
+        return Prepared(key, asset, geo, env, objective, rest, inputs.choice.warning)
+
+    def _show_result(self, result, choices: Choices, seconds: float, notes: list) -> None:
+        """Keep a run's result, draw its hand and play it."""
+        from graspxl_jax.rollout.export import hand_geoms
+        from graspxl_jax.rollout.motion import held_frames
+
+        model = result.simulator.env.unwrapped.scene.mj_model
+        meshes = geometry.body_meshes(model, hand_geoms(model))
+        motion = held_frames(result.motion)
+        bodies = np.stack([geometry.body_poses(model, q, list(meshes)) for q in motion["qpos"]])
+        objects = np.concatenate([motion["object_pos"], motion["object_quat"]], axis=-1)
+        with self._lock:
+            self.server.scene.remove_by_name("/hand")
+            self._hand_handles = view.draw_hand(self.server.scene, meshes)
+            self.result, self.result_choices = result, choices
+            self.playback = Playback(bodies, np.nan_to_num(objects), float(motion["dt"]))
+            k, f = bodies.shape[:2]
+            g = self._gui
+            g["world"].options = tuple(str(w) for w in range(k))
+            g["frame"].max = f - 1
+            g["results"].content = results_table(result.summary)
+            g["playback"].visible = True
+            s = result.summary["summary"]
+            self._set_status(
+                f"{s['n_success']} of {s['n']} successful in {seconds:.1f} s "
+                f"({result.summary['controller']['controller']})"
+                + "".join(f"<br>{n}" for n in notes if n)
+            )
+            self.show(0, f - 1)
+            self._playing.set() if self._gui["play"].value else None
+
+    # -- drawing ----------------------------------------------------------------------------
+
+    def _draw_object(self) -> None:
+        p = self.prepared
+        scene = self.server.scene
+        scene.remove_by_name("/object")
+        scene.remove_by_name("/hand")
+        self._hand_handles = {}
+        self.playback = None
+        self._gui["playback"].visible = False
+        points = None
+        if self._gui["points"].value:
+            points = (p.asset.points, p.asset.point_graspable)
+        self._object_frame, self._pieces = view.draw_object(
+            scene, p.geo, self._object_clicked, self._gui["pieces"].value, points
+        )
+        self._object_frame.position, self._object_frame.wxyz = p.rest[:3], p.rest[3:]
+        a = p.asset
+        self._gui["object_info"].content = (
+            f"**{a.name}**: {a.n_pieces} convex pieces, {a.mass * 1000:.0f} g, "
+            f"{' x '.join(f'{100 * e:.1f}' for e in a.extents)} cm; parts: "
+            + ", ".join(p.geo.part_names)
+            + f"; graspable samples {100 * np.mean(a.point_graspable):.0f} %"
+        )
+
+    def _draw_objective(self) -> None:
+        """The heading gizmo at the target point, the midpoint marker, the sampled arrows."""
+        p, c = self.prepared, self.choices
+        o = p.objective
+        midpoint = np.asarray(o.midpoint[0], np.float64)
+        with self.server.atomic():
+            if c.heading is not None:
+                self._heading.visible = True
+                self._heading.position = midpoint
+                self._heading.wxyz = geometry.quat_from_heading(c.heading)
+                view.draw_sampled(self.server.scene, None, None)
+            else:
+                self._heading.visible = False
+                view.draw_sampled(self.server.scene, o.heading, o.midpoint)
+            self._midpoint.position = midpoint
+        self._gui["command"].content = f"```\n{c.command_line(str(self.out_dir))}\n```"
+
+    def _frame_camera(self) -> None:
+        """Point every camera (and new clients') at the object."""
+        if self.prepared is None:
+            return
+        look = self.prepared.rest[:3]
+        eye = look + np.array([0.35, -0.45, 0.3])
+        self.server.initial_camera.position = tuple(eye)
+        self.server.initial_camera.look_at = tuple(look)
+        for client in self.server.get_clients().values():
+            client.camera.position, client.camera.look_at = eye, look
+
+    # -- page messages ----------------------------------------------------------------------
+
+    def _fail(self, message: str) -> bool:
+        """Show ``message`` as the page's error; returns False."""
+        self.error = message
+        self._gui["error"].content = f"**Error:** {message}"
+        self._gui["error"].visible = True
+        for client in self.server.get_clients().values():
+            client.add_notification("Error", message, color="red", auto_close_seconds=8.0)
+        return False
+
+    def _clear_error(self) -> None:
+        self.error = None
+        self._gui["error"].visible = False
+
+    def _set_status(self, text: str) -> None:
+        self.status = text
+        self._gui["status"].content = text
+
+    def _progress(self, fraction: float | None, text: str | None = None) -> None:
+        bar = self._gui["progress"]
+        bar.visible = fraction is not None
+        if fraction is not None:
+            bar.value = 100.0 * float(fraction)
+        if text is not None:
+            self._set_status(text)
+
+    def _set_run_enabled(self, enabled: bool) -> None:
+        self._gui["run"].disabled = not enabled
+
+    # -- the panel --------------------------------------------------------------------------
+
+    def _sync(self, handle, value) -> None:
+        """Set a control's value without running its callback."""
+        self._syncing = True
+        try:
+            handle.value = value
+        finally:
+            self._syncing = False
+
+    def _on(self, handle, fn) -> None:
+        """Run ``fn(handle.value)`` when the user changes ``handle`` (not on `_sync`)."""
+
+        @handle.on_update
+        def _(_event):
+            if not self._syncing:
+                fn(handle.value)
+
+    def _sync_gui(self) -> None:
+        """The controls' values from the committed choices."""
+        c, g = self.choices, self._gui
+        self._sync(g["use_heading"], c.heading is not None)
+        if c.heading is not None:
+            self._sync(g["heading"], tuple(c.heading))
+        self._sync(g["use_rotation"], c.rotation is not None)
+        if c.rotation is not None:
+            self._sync(g["rotation"], float(np.clip(c.rotation, -np.pi, np.pi)))
+        self._sync(g["use_midpoint"], c.midpoint is not None)
+        shown = c.midpoint if c.midpoint is not None else self.prepared.objective.midpoint[0]
+        self._sync(g["midpoint"], tuple(float(x) for x in shown))
+        self._sync(g["selector"], "" if c.graspable is None else json.dumps(c.graspable))
+        self._sync(g["hand"], c.hand)
+        self._sync(g["num"], c.num)
+        self._sync(g["seed"], c.seed)
+        self._sync(g["overrides"], " ".join(c.overrides))
+
+    def _build_gui(self) -> None:
+        from graspxl_jax.hands import hand_names
+
+        gui = self.server.gui
+        g: dict = {}
+        self._gui = g
+        gui.add_markdown("**GraspXL**: load an object, pick the objectives, press **Run**.")
+        g["error"] = gui.add_markdown("", visible=False)
+        g["status"] = gui.add_markdown("")
+        g["progress"] = gui.add_progress_bar(0.0, visible=False, animated=True)
+
+        with gui.add_folder("Object"):
+            g["family"] = gui.add_dropdown("built-in", tuple(sorted(FAMILIES)), initial_value="mug")
+            g["family_seed"] = gui.add_number("seed", 0, min=0, step=1)
+            load_builtin = gui.add_button("Load built-in")
+            g["path"] = gui.add_text("mesh file", "")
+            load_path = gui.add_button("Load file")
+            upload = gui.add_upload_button("Upload a mesh", icon=None)
+            g["pieces"] = gui.add_checkbox("show convex pieces", False)
+            g["points"] = gui.add_checkbox("show surface samples", False)
+            g["object_info"] = gui.add_markdown("")
+
+        with gui.add_folder("Objective"):
+            g["use_heading"] = gui.add_checkbox("my heading (else sampled)", False)
+            g["heading"] = gui.add_vector3("heading", (0.0, -1.0, -0.3), step=0.05)
+            g["use_rotation"] = gui.add_checkbox("my wrist rotation", False)
+            g["rotation"] = gui.add_slider("rotation (rad)", -np.pi, np.pi, 0.01, 0.0)
+            g["use_midpoint"] = gui.add_checkbox("my midpoint (else default)", False)
+            g["midpoint"] = gui.add_vector3("midpoint (m)", (0.0, 0.0, 0.55), step=0.005)
+            g["click"] = gui.add_dropdown(
+                "a click on the object sets", CLICK_MODES, initial_value="heading"
+            )
+            g["brush"] = gui.add_slider("paint radius (cm)", 0.5, 5.0, 0.5, 1.5)
+            g["selector"] = gui.add_text("graspable selector (JSON)", "")
+            apply_selector = gui.add_button("Apply selector")
+            clear = gui.add_button("Reset graspable areas")
+
+        with gui.add_folder("Run"):
+            g["hand"] = gui.add_dropdown(
+                "hand", tuple(hand_names()), initial_value=self.choices.hand
+            )
+            g["controller"] = gui.add_dropdown(
+                "controller", tuple(CONTROLLERS), initial_value=next(iter(CONTROLLERS))
+            )
+            g["policy"] = gui.add_text("policy directory", "")
+            g["num"] = gui.add_number("objectives K", self.choices.num, min=1, max=64, step=1)
+            g["seed"] = gui.add_number("seed", self.choices.seed, min=0, step=1)
+            g["overrides"] = gui.add_text("--set", "")
+            g["run"] = gui.add_button("Run", color="green")
+            g["command"] = gui.add_markdown("")
+
+        g["playback"] = gui.add_folder("Playback", visible=False)
+        with g["playback"]:
+            g["world"] = gui.add_dropdown("world", ("0",), initial_value="0")
+            g["frame"] = gui.add_slider("frame", 0, 1, 1, 0)
+            g["play"] = gui.add_checkbox("play", False)
+            g["results"] = gui.add_markdown("")
+            export = gui.add_button("Export MP4")
+            download_motion = gui.add_button("Download motion.npz")
+            download_video = gui.add_button("Download video.mp4")
+
+        # Callbacks: each one calls the public API.
+        load_builtin.on_click(
+            lambda _: self.load_object(
+                name=f"{g['family'].value}-{int(g['family_seed'].value):04d}"
+            )
+        )
+        load_path.on_click(lambda _: self.load_object(path=g["path"].value.strip() or None))
+        upload.on_upload(lambda _: self.upload(upload.value.name, upload.value.content))
+        self._on(g["pieces"], lambda v: setattr(self._pieces, "visible", v))
+        self._on(g["points"], lambda _v: self._draw_object())
+        self._on(
+            g["use_heading"],
+            lambda v: self.set_heading(g["heading"].value if v else None),
+        )
+        self._on(g["heading"], lambda v: self.set_heading(v))
+        self._on(g["use_rotation"], lambda v: self.set_rotation(g["rotation"].value if v else None))
+        self._on(g["rotation"], lambda v: self.set_rotation(v))
+        self._on(g["use_midpoint"], lambda v: self.set_midpoint(g["midpoint"].value if v else None))
+        self._on(g["midpoint"], lambda v: self.set_midpoint(v))
+        apply_selector.on_click(lambda _: self.set_graspable(g["selector"].value.strip() or None))
+        clear.on_click(lambda _: self.clear_graspable())
+        self._on(g["hand"], lambda v: self.update(hand=v))
+        self._on(g["controller"], lambda _v: self._controller_changed())
+        self._on(g["policy"], lambda _v: self._controller_changed())
+        self._on(g["num"], lambda v: self.update(num=int(v)))
+        self._on(g["seed"], lambda v: self.update(seed=int(v)))
+        self._on(g["overrides"], lambda v: self.update(overrides=tuple(v.split())))
+        g["run"].on_click(lambda _: self.run_in_background())
+        self._on(g["world"], lambda v: self.show(int(v), self._frame[1]))
+        self._on(g["frame"], lambda v: self.show(self._frame[0], int(v)))
+        self._on(g["play"], lambda v: self._playing.set() if v else self._playing.clear())
+        export.on_click(lambda _: self.export())
+
+        def download(event, name: str) -> None:
+            path = self.out_dir / name
+            if name == "video.mp4" and not path.is_file() and not self.export():
+                return
+            if not path.is_file():
+                self._fail(f"no {name} yet: press Run first")
+                return
+            event.client.send_file_download(name, path.read_bytes())
+
+        download_motion.on_click(lambda e: download(e, "motion.npz"))
+        download_video.on_click(lambda e: download(e, "video.mp4"))
+
+    def _controller_changed(self) -> None:
+        kind = CONTROLLERS[self._gui["controller"].value]
+        path = self._gui["policy"].value.strip()
+        if kind == "dir" and not path:
+            self._fail("give the policy directory (a run or checkpoint directory)")
+            return
+        self.update(policy=path if kind == "dir" else kind)
+
+    def _heading_dragged(self, gizmo) -> None:
+        self.set_heading(geometry.heading_from_quat(gizmo.wxyz))
+
+    def _midpoint_dragged(self, gizmo) -> None:
+        self.set_midpoint(np.asarray(gizmo.position, np.float64))
+
+    def _object_clicked(self, event, part: int) -> None:
+        """A click on the object, as the click mode says."""
+        p = self.prepared
+        if p is None:
+            return
+        origin = geometry.to_object(np.asarray(event.ray_origin)[None], p.rest[:3], p.rest[3:])[0]
+        direction = geometry.rotation(p.rest[3:]).T @ np.asarray(event.ray_direction)
+        hit = geometry.ray_hit(p.geo.mesh, origin, direction)
+        mode = self._gui["click"].value
+        if mode == "graspable part":
+            self.toggle_part(p.geo.part_names[part])
+            return
+        if hit is None:
+            return
+        point = geometry.to_world(hit[0][None], p.rest[:3], p.rest[3:])[0]
+        normal = geometry.rotation(p.rest[3:]) @ p.geo.mesh.face_normals[hit[1]]
+        if mode == "heading":
+            self.heading_towards(point, normal)
+        elif mode == "midpoint":
+            self.set_midpoint(point)
+        else:
+            self.paint(point, self._gui["brush"].value / 100.0)
+
+    def _play_loop(self) -> None:
+        """Advance the shown frame while "play" is on (half speed, like the videos)."""
+        while not self._closed.is_set():
+            if not self._playing.wait(0.5) or self.playback is None:
+                continue
+            world, frame = self._frame
+            frame = (frame + 1) % self.playback.bodies.shape[1]
+            try:
+                self.show(world, frame)
+            except Exception:  # a client gone mid-update: keep playing for the others
+                log.debug("playback update failed", exc_info=True)
+            time.sleep(2 * self.playback.dt)
+
+
+def results_table(summary: dict) -> str:
+    """Markdown: success and final errors per world of a `metrics.json` summary."""
+    rows = [
+        "| world | success | lift cm | midpoint cm | heading rad | rotation rad |",
+        "|---|---|---|---|---|---|",
+    ]
+
+    def num(x, scale=1.0):
+        return "-" if x is None else f"{scale * x:.2f}"
+
+    for w in summary["worlds"]:
+        ok = "blew up" if w.get("unstable") else ("yes" if w.get("success") else "no")
+        rows.append(
+            f"| {w['world']} | {ok} | {num(w['max_lift_m'], 100)} | "
+            f"{num(w.get('midpoint_error_cm'))} | {num(w.get('heading_error_rad'))} | "
+            f"{num(w.get('rotation_error_rad'))} |"
+        )
+    return "\n".join(rows)
+
+
+__all__ = ["CLICK_MODES", "GraspApp", "Playback", "Prepared", "results_table"]

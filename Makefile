@@ -14,17 +14,19 @@ $(STAMP): pyproject.toml
 	@command -v $(PY) >/dev/null || { echo "need $(PY) (or run: make PY=python3 ...)"; exit 1; }
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -e '.[dev,app]'
 	touch $(STAMP)
 
-# Headless GL (EGL, for mujoco.Renderer) and ffmpeg (the MP4 videos), from Debian packages when
-# they are missing: the demo, the rollout tests and the notebooks need them.
+# Headless GL (EGL, for mujoco.Renderer), ffmpeg (the MP4 videos) and chromium (the app's
+# browser test, tests/test_app.py), from Debian packages when they are missing: the demo, the
+# rollout tests and the notebooks need the first two.
 .PHONY: sysdeps
 sysdeps:
 	@if command -v apt-get >/dev/null; then \
 	  pkgs=""; \
 	  ldconfig -p | grep -q libEGL_mesa || pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri libgles2"; \
 	  command -v ffmpeg >/dev/null || pkgs="$$pkgs ffmpeg"; \
+	  command -v chromium >/dev/null || pkgs="$$pkgs chromium"; \
 	  if [ -n "$$pkgs" ]; then echo "installing$$pkgs"; $(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq $$pkgs >/dev/null; fi; \
 	elif ! command -v ffmpeg >/dev/null; then echo "warning: no ffmpeg on PATH: videos (and the notebooks) will fail"; fi
 
@@ -76,7 +78,7 @@ BATCH ?= 16
 bench-env: setup
 	$(BIN)/python -m graspxl_jax.bench env --hand $(HAND) --objects 16 --batch $(BATCH) --profile --json
 
-.PHONY: demo test-notebooks
+.PHONY: demo test-notebooks app
 OUT ?= rollout_out
 # Seed of the demo's sampled objective: with the PD fallback (no shipped policy yet) seed 6 is
 # one where it lifts the mug (20 cm; seed 0 lifts nothing). Set it back to 0 with a policy.
@@ -87,6 +89,13 @@ DEMO_SEED ?= 6
 demo: setup sysdeps
 	$(BIN)/python -m graspxl_jax.rollout --seed $(DEMO_SEED) --out $(OUT)
 	@echo "the video is $(OUT)/video.mp4 (and $(OUT)/video.gif)"
+
+# The browser app on http://127.0.0.1:$(PORT) (docs/app.md): load a mesh, pick the objectives,
+# run, watch and export. APP_ARGS: more flags (--object my.obj, --host 0.0.0.0, --num 4).
+PORT ?= 8080
+APP_ARGS ?=
+app: setup sysdeps
+	$(BIN)/python -m graspxl_jax.app --hand $(HAND) --port $(PORT) $(APP_ARGS)
 
 # The notebooks, executed on the CPU with their small sizes (GRASPXL_NOTEBOOK_SMALL=1, set by
 # notebooks/conftest.py); `make test` runs them too.

@@ -97,6 +97,17 @@ class Browser:
                 raise TimeoutError(f"page text lacks {needles}: {text[-2000:]!r}")
             time.sleep(0.5)
 
+    def wait_idle_scene(self, timeout: float = 60.0, every: float = 2.0) -> None:
+        """Wait until two screenshots ``every`` seconds apart are the same (meshes loaded,
+        fades done), or ``timeout``."""
+        deadline, last = time.monotonic() + timeout, None
+        while time.monotonic() < deadline:
+            time.sleep(every)
+            shot = self.call("Page.captureScreenshot", format="png")["data"]
+            if shot == last:
+                return
+            last = shot
+
     def screenshot(self, path: str) -> str:
         """Save a PNG of the viewport."""
         data = self.call("Page.captureScreenshot", format="png")["data"]

@@ -176,7 +176,7 @@ class GraspApp:
             spots=[],
         )
         if ok:
-            self._frame_camera()
+            self.frame_camera()
         return ok
 
     def upload(self, filename: str, content: bytes) -> bool:
@@ -431,6 +431,7 @@ class GraspApp:
                 + "".join(f"<br>{n}" for n in notes if n)
             )
             self.show(0, f - 1)
+            self.frame_camera(look=0.5 * (objects[0, -1, :3] + objects[0, 0, :3]))
             self._playing.set() if self._gui["play"].value else None
 
     # -- drawing ----------------------------------------------------------------------------
@@ -465,9 +466,11 @@ class GraspApp:
         midpoint = np.asarray(o.midpoint[0], np.float64)
         with self.server.atomic():
             if c.heading is not None:
+                h = np.asarray(o.heading[0], np.float64)
                 self._heading.visible = True
                 self._heading.position = midpoint
-                self._heading.wxyz = geometry.quat_from_heading(c.heading)
+                self._heading.wxyz = geometry.quat_from_heading(h)
+                view.draw_heading_arrow(self.server.scene, self._surface_gap(midpoint, h))
                 view.draw_sampled(self.server.scene, None, None)
             else:
                 self._heading.visible = False
@@ -475,12 +478,30 @@ class GraspApp:
             self._midpoint.position = midpoint
         self._gui["command"].content = f"```\n{c.command_line(str(self.out_dir))}\n```"
 
-    def _frame_camera(self) -> None:
-        """Point every camera (and new clients') at the object."""
+    def _surface_gap(self, target: np.ndarray, heading: np.ndarray) -> float:
+        """How far before ``target`` a ray along ``heading`` enters the object (m; 0: none)."""
+        p = self.prepared
+        start = target - 0.5 * heading
+        origin = geometry.to_object(start[None], p.rest[:3], p.rest[3:])[0]
+        direction = geometry.rotation(p.rest[3:]).T @ heading
+        hit = geometry.ray_hit(p.geo.mesh, origin, direction)
+        if hit is None:
+            return 0.0
+        return max(0.0, 0.5 - float(np.linalg.norm(hit[0] - origin)))
+
+    def frame_camera(self, look=None) -> None:
+        """Point every camera (and new clients') at ``look (3,)`` (default: the object), from
+        the side of the heading (turned 50 degrees about z, so that its arrow shows)."""
         if self.prepared is None:
             return
-        look = self.prepared.rest[:3]
-        eye = look + np.array([0.35, -0.45, 0.3])
+        look = self.prepared.rest[:3] if look is None else np.asarray(look, np.float64)
+        h = np.asarray(self.choices.heading or (1.0, 1.0, 0.0), np.float64)
+        back = -h[:2] / max(np.linalg.norm(h[:2]), 1e-6)
+        if np.linalg.norm(h[:2]) < 1e-6:
+            back = np.array([0.7, -0.7])
+        c, s = np.cos(np.radians(50)), np.sin(np.radians(50))
+        side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1]])
+        eye = look + np.array([0.38 * side[0], 0.38 * side[1], 0.24])
         self.server.initial_camera.position = tuple(eye)
         self.server.initial_camera.look_at = tuple(look)
         for client in self.server.get_clients().values():

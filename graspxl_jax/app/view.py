@@ -26,7 +26,7 @@ PALETTE = np.array(
      [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207]]
 )  # fmt: skip
 ARROW_LENGTH = 0.15
-"""Length of a heading arrow (m); its tip stops 1.5 cm short of the target point."""
+"""Length of a heading arrow (m)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,10 +68,16 @@ def object_geometry(asset: ObjectAsset) -> ObjectGeometry:
 
 
 def draw_table(scene, top: float = 0.5, half: float = 0.4) -> None:
-    """The table top (grey slab) and a floor grid."""
+    """The table top (grey slab), a floor grid, and the lights: viser's default lights and a
+    hemisphere light, no environment map (its images come from a CDN, which a machine
+    offline cannot reach; the page then looked washed out)."""
+    scene.configure_environment_map(None)
+    scene.add_light_hemisphere(
+        "/light", sky_color=(255, 255, 255), ground_color=(120, 120, 130), intensity=1.2
+    )
     scene.add_box(
         "/table", dimensions=(2 * half, 2 * half, 0.02), color=(200, 200, 205),
-        position=(0.0, 0.0, top - 0.01),
+        position=(0.0, 0.0, top - 0.01), cast_shadow=False,
     )  # fmt: skip
     scene.add_grid("/floor", width=3.0, height=3.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
 
@@ -154,11 +160,7 @@ def draw_heading_gizmo(scene, on_update):
         "/heading", scale=0.1, disable_axes=True, disable_sliders=True, depth_test=False,
         line_width=2.0,
     )  # fmt: skip
-    tail, tip = arrow_points(geometry.ARROW_AXIS, np.zeros(3))[0]
-    scene.add_arrows(
-        "/heading/arrow", np.stack([tail, tip])[None], HEADING,
-        shaft_radius=0.006, head_radius=0.013, head_length=0.03,
-    )  # fmt: skip
+    draw_heading_arrow(scene, 0.0)
 
     @gizmo.on_update
     def _(event):
@@ -166,6 +168,17 @@ def draw_heading_gizmo(scene, on_update):
             on_update(gizmo)
 
     return gizmo
+
+
+def draw_heading_arrow(scene, gap: float) -> None:
+    """The heading arrow in the gizmo's frame: along +x, its tip ``gap`` (m) plus 5 mm before
+    the gizmo's origin (the target point), where the approach meets the surface."""
+    tip = -(gap + 0.005) * geometry.ARROW_AXIS
+    tail = tip - ARROW_LENGTH * geometry.ARROW_AXIS
+    scene.add_arrows(
+        "/heading/arrow", np.stack([tail, tip])[None], HEADING,
+        shaft_radius=0.005, head_radius=0.012, head_length=0.03,
+    )  # fmt: skip
 
 
 def draw_midpoint_gizmo(scene, on_update):

@@ -198,6 +198,30 @@ def test_playback_and_export(app, ran):
     assert (paths["graspxl"] / "layout.json").is_file()
 
 
+def test_clicks_and_drags_on_the_object(app, ran):
+    """What the page's pointer events do (the viser callbacks, given synthetic events)."""
+    from types import SimpleNamespace
+
+    before = app.choices
+    rest = app.prepared.rest[:3]
+    # A ray from the -x side at the object's height: the hand approaches along +x.
+    ray = SimpleNamespace(ray_origin=tuple(rest - [0.5, 0, 0]), ray_direction=(1.0, 0.0, 0.0))
+    app._gui["click"].value = "heading"
+    app._object_clicked(ray, 0)
+    assert app.error is None and app.choices.heading[0] > 0.5  # against the face hit
+    app._gui["click"].value = "midpoint"
+    app._object_clicked(ray, 0)
+    mid = np.asarray(app.choices.midpoint)
+    assert app.error is None and mid[0] < rest[0] and abs(mid[1] - rest[1]) < 0.01
+    assert "--midpoint" in app.choices.command_line()
+    # Dragging the gizmos sets the same choices.
+    app._heading_dragged(SimpleNamespace(wxyz=geometry.quat_from_heading((0.0, 1.0, 0.0))))
+    assert app.choices.heading == (0.0, 1.0, 0.0)
+    app._midpoint_dragged(SimpleNamespace(position=rest + [0.0, 0.0, 3.0]))
+    assert "from the object" in app.error  # dragged far off: refused, shown
+    assert app.apply(before) and app.choices == before and app.error is None
+
+
 def test_bad_inputs_show_errors_and_the_app_keeps_working(app, ran, tmp_path):
     before = app.choices
     bad = tmp_path / "broken.obj"

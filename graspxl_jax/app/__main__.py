@@ -68,10 +68,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while True:
             time.sleep(1.0)
+    except KeyboardInterrupt:  # viser stops its server on Ctrl-C itself
+        pass
+    try:
+        app.close()
     except KeyboardInterrupt:
         pass
-    finally:
-        app.close()
     return 0
 
 

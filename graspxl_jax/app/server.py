@@ -345,7 +345,9 @@ class GraspApp:
         self._sync(self._gui["world"], str(world))
 
     def close(self) -> None:
-        """Stop serving."""
+        """Stop serving (once)."""
+        if self._closed.is_set():
+            return
         self._closed.set()
         self.server.stop()
 

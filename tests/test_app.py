@@ -128,7 +128,8 @@ def test_browser_screenshots(app, request, tmp_path):
         b.wait_for_text("mug-0000", "Run", "--heading 0,-0.9578,-0.2873")
         b.wait_idle_scene()
         first = b.screenshot(str(out / "app_objective.png"))
-    assert has_colour(first, "green") and has_colour(first, "orange")
+    assert has_colour(first, "green") and has_colour(first, "orange")  # mug, arrow
+    assert has_colour(first, "blue") and not has_colour(first, "skin")  # the start pose only
     # The run (and the CLI's) with no browser open: its software WebGL would slow it down.
     request.getfixturevalue("ran")
     with Browser(binary, size) as b:
@@ -144,7 +145,8 @@ def test_browser_screenshots(app, request, tmp_path):
 
 def has_colour(png: str, hue: str, min_pixels: int = 200) -> bool:
     """Whether the screenshot has ``min_pixels`` saturated pixels of ``hue``: ``"green"`` (the
-    graspable mug), ``"orange"`` (the heading arrow) or ``"skin"`` (the hand)."""
+    graspable mug), ``"orange"`` (the heading arrow), ``"skin"`` (the hand) or ``"blue"`` (the
+    start pose's translucent hand)."""
     from PIL import Image
 
     r, g, b = np.moveaxis(np.asarray(Image.open(png).convert("RGB"), np.int32), -1, 0)
@@ -152,6 +154,7 @@ def has_colour(png: str, hue: str, min_pixels: int = 200) -> bool:
         "green": (g > r + 30) & (g > b + 20),
         "orange": (r > g + 15) & (g > b + 40),
         "skin": (r > g + 10) & (g > b + 5) & (r - b < 110) & (r > 150),
+        "blue": (b > r + 40) & (b > g + 15),
     }[hue]
     return int(near.sum()) >= min_pixels
 

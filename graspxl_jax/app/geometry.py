@@ -129,6 +129,26 @@ def body_poses(model, qpos: np.ndarray, bodies: list[int]) -> np.ndarray:
     return out
 
 
+def start_qpos(scene, objective, k: int, distance: float) -> np.ndarray:
+    """The scene qpos ``(nq,)`` of world ``k``'s start pose, as the env's reset puts it: the
+    open hand with its wrist ``distance`` back along the heading
+    (`graspxl_jax.env.grasp_env.open_pose` and `wrist_pose`); the object is not placed.
+
+    Args:
+      scene: the `Scene`; objective: an `Objective` with leaves ``(K, ...)``.
+    """
+    import jax
+
+    from graspxl_jax.env.grasp_env import open_pose, wrist_pose
+
+    qpos, _, mid_local = open_pose(scene)
+    one = jax.tree.map(lambda x: np.asarray(x)[k], objective)
+    wrist = np.asarray(wrist_pose(one, mid_local, distance), np.float64)
+    qpos = qpos.copy()
+    qpos[list(scene.index.wrist_qpos_adr)] = wrist
+    return qpos
+
+
 def body_meshes(model, geoms: list[int]) -> dict[int, trimesh.Trimesh]:
     """The given geoms as one mesh per body, each in its body's frame.
 

@@ -131,6 +131,7 @@ class GraspApp:
         self._run_lock = threading.Lock()
         self._syncing = False
         self._hand_handles: dict = {}
+        self._body_meshes: tuple = (None, {})  # (hand, body meshes) of the start pose
         self._frame = (0, 0)
         self._playing = threading.Event()
         self._closed = threading.Event()
@@ -337,6 +338,7 @@ class GraspApp:
         world = int(np.clip(world, 0, len(p.bodies) - 1))
         frame = int(np.clip(frame, 0, p.bodies.shape[1] - 1))
         self._frame = (world, frame)
+        self.server.scene.remove_by_name("/start")
         view.show_frame(
             self.server, self._hand_handles, p.bodies[world, frame], self._object_frame,
             p.objects[world, frame],
@@ -360,9 +362,11 @@ class GraspApp:
                 choices = make()
                 prepared = self._prepare(choices)
             except GraspXLError as e:
+                self._restore_status()
                 return self._fail(str(e))
             except Exception as e:  # never a traceback in the page
                 log.error("update failed:\n%s", traceback.format_exc())
+                self._restore_status()
                 return self._fail(f"internal error ({type(e).__name__}): {e}")
             old = self.prepared
             self.choices, self.prepared = choices, prepared
@@ -375,8 +379,13 @@ class GraspApp:
             self._draw_objective()
             self._clear_error()
             self._sync_gui()
-            self._set_status(prepared.warning or "ready")
+            self._restore_status()
             return True
+
+    def _restore_status(self) -> None:
+        """The idle status line: the controller's warning, or "ready"."""
+        p = self.prepared
+        self._set_status((p.warning if p is not None else None) or "ready")
 
     def _pick(self, parts: list[str] | None, spots: list) -> bool:
         """Apply the graspable selector of picked ``parts`` and painted ``spots``."""
@@ -478,7 +487,31 @@ class GraspApp:
                 self._heading.visible = False
                 view.draw_sampled(self.server.scene, o.heading, o.midpoint)
             self._midpoint.position = midpoint
+            self._draw_start()
         self._gui["command"].content = f"```\n{c.command_line(str(self.out_dir))}\n```"
+
+    def _draw_start(self) -> None:
+        """World 0's start pose (translucent blue hand): where the hand comes from, turned by
+        the heading and the roll. Hidden while a run's frame is shown."""
+        from graspxl_jax.rollout.export import hand_geoms
+
+        self.server.scene.remove_by_name("/start")
+        if self.playback is not None and self.choices == self.result_choices:
+            return  # the run of these choices is showing
+        env = self.prepared.env.unwrapped
+        model = env.scene.mj_model
+        if self._body_meshes[0] != self.choices.hand:
+            self._body_meshes = (self.choices.hand, geometry.body_meshes(model, hand_geoms(model)))
+        meshes = self._body_meshes[1]
+        q = geometry.start_qpos(env.scene, self.prepared.objective, 0, env.config.start_distance)
+        poses = geometry.body_poses(model, q[None], list(meshes))[0]
+        view.draw_hand(self.server.scene, meshes, "/start", poses)
+        if self.playback is not None and self._hand_handles:
+            with self.server.atomic():  # the new choices are not the shown run's
+                for handle in self._hand_handles.values():
+                    handle.visible = False
+                self._object_frame.position = self.prepared.rest[:3]
+                self._object_frame.wxyz = self.prepared.rest[3:]
 
     def _surface_gap(self, target: np.ndarray, heading: np.ndarray) -> float:
         """How far before ``target`` a ray along ``heading`` enters the object (m; 0: none)."""
@@ -492,18 +525,22 @@ class GraspApp:
         return max(0.0, 0.5 - float(np.linalg.norm(hit[0] - origin)))
 
     def frame_camera(self, look=None) -> None:
-        """Point every camera (and new clients') at ``look (3,)`` (default: the object), from
-        the side of the heading (turned 50 degrees about z, so that its arrow shows)."""
+        """Point every camera (and new clients') at ``look (3,)`` (default: between the
+        object and the hand's start), from the side of the heading (turned 50 degrees about z,
+        so that its arrow shows)."""
         if self.prepared is None:
             return
-        look = self.prepared.rest[:3] if look is None else np.asarray(look, np.float64)
         h = np.asarray(self.choices.heading or (1.0, 1.0, 0.0), np.float64)
+        h = h / np.linalg.norm(h)
+        if look is None:  # between the object and where the hand starts
+            look = self.prepared.rest[:3] - 0.1 * h
+        look = np.asarray(look, np.float64)
         back = -h[:2] / max(np.linalg.norm(h[:2]), 1e-6)
         if np.linalg.norm(h[:2]) < 1e-6:
             back = np.array([0.7, -0.7])
         c, s = np.cos(np.radians(50)), np.sin(np.radians(50))
         side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1]])
-        eye = look + np.array([0.38 * side[0], 0.38 * side[1], 0.24])
+        eye = look + np.array([0.5 * side[0], 0.5 * side[1], 0.3])
         self.server.initial_camera.position = tuple(eye)
         self.server.initial_camera.look_at = tuple(look)
         for client in self.server.get_clients().values():

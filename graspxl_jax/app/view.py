@@ -21,6 +21,7 @@ HEADING = (245, 170, 20)
 SAMPLED = (120, 120, 230)
 MIDPOINT = (30, 110, 230)
 HAND = (235, 200, 170)
+START_HAND = (150, 190, 235)
 PALETTE = np.array(
     [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
      [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207]]
@@ -197,17 +198,26 @@ def draw_midpoint_gizmo(scene, on_update):
     return gizmo
 
 
-def draw_hand(scene, meshes: dict[int, trimesh.Trimesh]) -> dict[int, object]:
-    """The hand's bodies under ``/hand/<body id>`` (hidden until a frame is shown)."""
-    scene.add_frame("/hand", show_axes=False)
+def draw_hand(
+    scene, meshes: dict[int, trimesh.Trimesh], root: str = "/hand", poses=None
+) -> dict[int, object]:
+    """The hand's bodies under ``<root>/<body id>``: the motion's hand (``/hand``, hidden until
+    a frame is shown), or the start pose's (``/start``, translucent blue, posed by ``poses``
+    ``(B, 7)``)."""
+    start = poses is not None
+    scene.add_frame(root, show_axes=False)
     handles = {}
-    for b, mesh in meshes.items():
+    for i, (b, mesh) in enumerate(meshes.items()):
         handles[b] = scene.add_mesh_simple(
-            f"/hand/{b}",
+            f"{root}/{b}",
             vertices=np.asarray(mesh.vertices, np.float32),
             faces=np.asarray(mesh.faces, np.uint32),
-            color=HAND,
-            visible=False,
+            color=START_HAND if start else HAND,
+            opacity=0.45 if start else None,
+            cast_shadow=not start,
+            visible=start,
+            position=poses[i, :3] if start else (0.0, 0.0, 0.0),
+            wxyz=poses[i, 3:] if start else (1.0, 0.0, 0.0, 0.0),
         )
     return handles
 

@@ -128,8 +128,10 @@ def test_browser_screenshots(app, request, tmp_path):
         b.wait_for_text("mug-0000", "Run", "--heading 0,-0.9578,-0.2873")
         b.wait_idle_scene()
         first = b.screenshot(str(out / "app_objective.png"))
-    assert has_colour(first, "green") and has_colour(first, "orange")  # mug, arrow
-    assert has_colour(first, "blue") and not has_colour(first, "skin")  # the start pose only
+    # The mug and the arrow; the start pose's hand, not yet the motion's (measured: about 4300
+    # green, 650 orange, 4800 blue and 130 skin-like pixels, the arrow's shading).
+    assert colour_pixels(first, "green") > 1000 and colour_pixels(first, "orange") > 200
+    assert colour_pixels(first, "blue") > 1000 and colour_pixels(first, "skin") < 1000
     # The run (and the CLI's) with no browser open: its software WebGL would slow it down.
     request.getfixturevalue("ran")
     with Browser(binary, size) as b:
@@ -140,23 +142,25 @@ def test_browser_screenshots(app, request, tmp_path):
         assert not app.set_heading((0, 0, 0))
         b.wait_for_text("Error:", "heading must be a finite non-zero 3-vector")
         assert app.set_heading(HEADING)
-    assert has_colour(second, "skin")  # the hand
+    assert colour_pixels(second, "skin") > 1000  # the hand (about 4700)
 
 
-def has_colour(png: str, hue: str, min_pixels: int = 200) -> bool:
-    """Whether the screenshot has ``min_pixels`` saturated pixels of ``hue``: ``"green"`` (the
-    graspable mug), ``"orange"`` (the heading arrow), ``"skin"`` (the hand) or ``"blue"`` (the
-    start pose's translucent hand)."""
+def colour_pixels(png: str, hue: str) -> int:
+    """How many pixels of the 3D view (the screenshot without the panel on the right and the
+    notifications on the top left) have ``hue``: ``"green"`` (the graspable mug),
+    ``"orange"`` (the heading arrow), ``"skin"`` (the hand) or ``"blue"`` (the start pose's
+    translucent hand)."""
     from PIL import Image
 
-    r, g, b = np.moveaxis(np.asarray(Image.open(png).convert("RGB"), np.int32), -1, 0)
+    img = np.asarray(Image.open(png).convert("RGB"), np.int32)
+    r, g, b = np.moveaxis(img[160:, : img.shape[1] - 345], -1, 0)
     near = {
         "green": (g > r + 30) & (g > b + 20),
         "orange": (r > g + 15) & (g > b + 40),
         "skin": (r > g + 10) & (g > b + 5) & (r - b < 110) & (r > 150),
-        "blue": (b > r + 40) & (b > g + 15),
+        "blue": (b > r + 25) & (b > g + 8) & (r > 120),
     }[hue]
-    return int(near.sum()) >= min_pixels
+    return int(near.sum())
 
 
 def test_run_equals_the_cli(ran):

@@ -44,10 +44,17 @@ class Browser:
 
         self._profile = tempfile.mkdtemp(prefix="graspxl-chromium-")
         self._proc = subprocess.Popen(
-            [binary, *FLAGS, f"--window-size={size[0]},{size[1]}", "--remote-debugging-port=0",
-             f"--user-data-dir={self._profile}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )  # fmt: skip
+            [
+                binary,
+                *FLAGS,
+                f"--window-size={size[0]},{size[1]}",
+                "--remote-debugging-port=0",
+                f"--user-data-dir={self._profile}",
+                "about:blank",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         port_file = os.path.join(self._profile, "DevToolsActivePort")
         deadline = time.monotonic() + timeout
         while not os.path.exists(port_file) or not open(port_file).read().strip():

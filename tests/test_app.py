@@ -67,17 +67,41 @@ def ran(app, tmp_path_factory):
 
 def test_choices_are_the_cli_flags():
     c = Choices(
-        hand="shadow", policy="pd", object_name="bottle-0003", heading=(0, -1, -0.3),
-        rotation=-0.5, midpoint=(0.01, -0.02, 0.55), graspable={"part": ["body"]}, num=3,
-        seed=4, overrides=("grasp_steps=20",),
-    )  # fmt: skip
+        hand="shadow",
+        policy="pd",
+        object_name="bottle-0003",
+        heading=(0, -1, -0.3),
+        rotation=-0.5,
+        midpoint=(0.01, -0.02, 0.55),
+        graspable={"part": ["body"]},
+        num=3,
+        seed=4,
+        overrides=("grasp_steps=20",),
+    )
     argv = c.argv(out="o")
     assert argv == [
-        "--hand", "shadow", "--policy", "pd", "--object-name", "bottle-0003",
-        "--heading", "0,-1,-0.3", "--rotation=-0.5", "--midpoint", "0.01,-0.02,0.55",
-        "--graspable", '{"part":["body"]}', "--num", "3", "--seed", "4", "--out", "o",
-        "--set", "grasp_steps=20",
-    ]  # fmt: skip
+        "--hand",
+        "shadow",
+        "--policy",
+        "pd",
+        "--object-name",
+        "bottle-0003",
+        "--heading",
+        "0,-1,-0.3",
+        "--rotation=-0.5",
+        "--midpoint",
+        "0.01,-0.02,0.55",
+        "--graspable",
+        '{"part":["body"]}',
+        "--num",
+        "3",
+        "--seed",
+        "4",
+        "--out",
+        "o",
+        "--set",
+        "grasp_steps=20",
+    ]
     args = c.parse(out="o")  # the rollout CLI's own parser reads them back
     assert (args.hand, args.heading, args.rotation, args.num) == ("shadow", "0,-1,-0.3", "-0.5", 3)
     assert json.loads(args.graspable) == {"part": ["body"]} and args.set == ["grasp_steps=20"]
@@ -95,8 +119,9 @@ def test_heading_helpers():
     rng = np.random.default_rng(0)
     for v in [*rng.normal(size=(20, 3)), (1, 0, 0), (-1, 0, 0)]:
         v = np.asarray(v) / np.linalg.norm(v)
-        np.testing.assert_allclose(geometry.heading_from_quat(geometry.quat_from_heading(v)), v,
-                                   atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(
+            geometry.heading_from_quat(geometry.quat_from_heading(v)), v, atol=1e-9
+        )
 
 
 def test_selectors_of_parts_and_spots():

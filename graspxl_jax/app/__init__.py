@@ -9,6 +9,7 @@ docs/app.md. From Python::
 """
 
 from graspxl_jax.app.choices import Choices, unit_heading
-from graspxl_jax.app.server import CLICK_MODES, GraspApp, results_table
+from graspxl_jax.app.panel import CLICK_MODES, results_table
+from graspxl_jax.app.server import GraspApp
 
 __all__ = ["CLICK_MODES", "Choices", "GraspApp", "results_table", "unit_heading"]

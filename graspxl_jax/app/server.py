@@ -25,23 +25,12 @@ import traceback
 
 import numpy as np
 
-from graspxl_jax.app import geometry, view
+from graspxl_jax.app import geometry, panel, view
 from graspxl_jax.app.choices import Choices, unit_heading
 from graspxl_jax.errors import GraspXLError
-from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
+from graspxl_jax.objects.procedural import PROCEDURAL_PREFIX
 
 log = logging.getLogger(__name__)
-
-CLICK_MODES = ("heading", "midpoint", "graspable part", "paint graspable")
-"""What a click on the object sets: the heading (approach that point, against its face's
-normal), the midpoint (that point), toggles the clicked part's graspability, or paints a
-graspable spot (a sphere of the brush radius)."""
-
-CONTROLLERS = {
-    "shipped policy (else PD baseline)": None,
-    "PD baseline": "pd",
-    "policy directory": "dir",
-}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,7 +124,7 @@ class GraspApp:
         self._frame = (0, 0)
         self._playing = threading.Event()
         self._closed = threading.Event()
-        self._build_gui()
+        self._gui = panel.build_panel(self)
         view.draw_table(self.server.scene)
         self._heading = view.draw_heading_gizmo(self.server.scene, self._heading_dragged)
         self._midpoint = view.draw_midpoint_gizmo(self.server.scene, self._midpoint_dragged)
@@ -340,9 +329,12 @@ class GraspApp:
         self._frame = (world, frame)
         self.server.scene.remove_by_name("/start")
         view.show_frame(
-            self.server, self._hand_handles, p.bodies[world, frame], self._object_frame,
+            self.server,
+            self._hand_handles,
+            p.bodies[world, frame],
+            self._object_frame,
             p.objects[world, frame],
-        )  # fmt: skip
+        )
         self._sync(self._gui["frame"], frame)
         self._sync(self._gui["world"], str(world))
 
@@ -433,7 +425,7 @@ class GraspApp:
             g = self._gui
             g["world"].options = tuple(str(w) for w in range(k))
             g["frame"].max = f - 1
-            g["results"].content = results_table(result.summary)
+            g["results"].content = panel.results_table(result.summary)
             g["playback"].visible = True
             s = result.summary["summary"]
             self._set_status(
@@ -443,7 +435,8 @@ class GraspApp:
             )
             self.show(0, f - 1)
             self.frame_camera(look=0.5 * (objects[0, -1, :3] + objects[0, 0, :3]))
-            self._playing.set() if self._gui["play"].value else None
+            if self._gui["play"].value:
+                self._playing.set()
 
     # -- drawing ----------------------------------------------------------------------------
 
@@ -612,120 +605,6 @@ class GraspApp:
         self._sync(g["seed"], c.seed)
         self._sync(g["overrides"], " ".join(c.overrides))
 
-    def _build_gui(self) -> None:
-        from graspxl_jax.hands import hand_names
-
-        gui = self.server.gui
-        g: dict = {}
-        self._gui = g
-        gui.add_markdown("**GraspXL**: load an object, pick the objectives, press **Run**.")
-        g["error"] = gui.add_markdown("", visible=False)
-        g["status"] = gui.add_markdown("")
-        g["progress"] = gui.add_progress_bar(0.0, visible=False, animated=True)
-
-        with gui.add_folder("Object"):
-            g["family"] = gui.add_dropdown("built-in", tuple(sorted(FAMILIES)), initial_value="mug")
-            g["family_seed"] = gui.add_number("seed", 0, min=0, step=1)
-            load_builtin = gui.add_button("Load built-in")
-            g["path"] = gui.add_text("mesh file", "")
-            load_path = gui.add_button("Load file")
-            upload = gui.add_upload_button("Upload a mesh", icon=None)
-            g["pieces"] = gui.add_checkbox("show convex pieces", False)
-            g["points"] = gui.add_checkbox("show surface samples", False)
-            g["object_info"] = gui.add_markdown("")
-
-        with gui.add_folder("Objective"):
-            g["use_heading"] = gui.add_checkbox("my heading (else sampled)", False)
-            g["heading"] = gui.add_vector3("heading", (0.0, -1.0, -0.3), step=0.05)
-            g["use_rotation"] = gui.add_checkbox("my wrist rotation", False)
-            g["rotation"] = gui.add_slider("rotation (rad)", -np.pi, np.pi, 0.01, 0.0)
-            g["use_midpoint"] = gui.add_checkbox("my midpoint (else default)", False)
-            g["midpoint"] = gui.add_vector3("midpoint (m)", (0.0, 0.0, 0.55), step=0.005)
-            g["click"] = gui.add_dropdown(
-                "a click on the object sets", CLICK_MODES, initial_value="heading"
-            )
-            g["brush"] = gui.add_slider("paint radius (cm)", 0.5, 5.0, 0.5, 1.5)
-            g["selector"] = gui.add_text("graspable selector (JSON)", "")
-            apply_selector = gui.add_button("Apply selector")
-            clear = gui.add_button("Reset graspable areas")
-
-        with gui.add_folder("Run"):
-            g["hand"] = gui.add_dropdown(
-                "hand", tuple(hand_names()), initial_value=self.choices.hand
-            )
-            g["controller"] = gui.add_dropdown(
-                "controller", tuple(CONTROLLERS), initial_value=next(iter(CONTROLLERS))
-            )
-            g["policy"] = gui.add_text("policy directory", "")
-            g["num"] = gui.add_number("objectives K", self.choices.num, min=1, max=64, step=1)
-            g["seed"] = gui.add_number("seed", self.choices.seed, min=0, step=1)
-            g["overrides"] = gui.add_text("--set", "")
-            g["run"] = gui.add_button("Run", color="green")
-            g["command"] = gui.add_markdown("")
-
-        g["playback"] = gui.add_folder("Playback", visible=False)
-        with g["playback"]:
-            g["world"] = gui.add_dropdown("world", ("0",), initial_value="0")
-            g["frame"] = gui.add_slider("frame", 0, 1, 1, 0)
-            g["play"] = gui.add_checkbox("play", False)
-            g["results"] = gui.add_markdown("")
-            export = gui.add_button("Export MP4")
-            download_motion = gui.add_button("Download motion.npz")
-            download_video = gui.add_button("Download video.mp4")
-
-        # Callbacks: each one calls the public API.
-        load_builtin.on_click(
-            lambda _: self.load_object(
-                name=f"{g['family'].value}-{int(g['family_seed'].value):04d}"
-            )
-        )
-        load_path.on_click(lambda _: self.load_object(path=g["path"].value.strip() or None))
-        upload.on_upload(lambda _: self.upload(upload.value.name, upload.value.content))
-        self._on(g["pieces"], lambda v: setattr(self._pieces, "visible", v))
-        self._on(g["points"], lambda _v: self._draw_object())
-        self._on(
-            g["use_heading"],
-            lambda v: self.set_heading(g["heading"].value if v else None),
-        )
-        self._on(g["heading"], lambda v: self.set_heading(v))
-        self._on(g["use_rotation"], lambda v: self.set_rotation(g["rotation"].value if v else None))
-        self._on(g["rotation"], lambda v: self.set_rotation(v))
-        self._on(g["use_midpoint"], lambda v: self.set_midpoint(g["midpoint"].value if v else None))
-        self._on(g["midpoint"], lambda v: self.set_midpoint(v))
-        apply_selector.on_click(lambda _: self.set_graspable(g["selector"].value.strip() or None))
-        clear.on_click(lambda _: self.clear_graspable())
-        self._on(g["hand"], lambda v: self.update(hand=v))
-        self._on(g["controller"], lambda _v: self._controller_changed())
-        self._on(g["policy"], lambda _v: self._controller_changed())
-        self._on(g["num"], lambda v: self.update(num=int(v)))
-        self._on(g["seed"], lambda v: self.update(seed=int(v)))
-        self._on(g["overrides"], lambda v: self.update(overrides=tuple(v.split())))
-        g["run"].on_click(lambda _: self.run_in_background())
-        self._on(g["world"], lambda v: self.show(int(v), self._frame[1]))
-        self._on(g["frame"], lambda v: self.show(self._frame[0], int(v)))
-        self._on(g["play"], lambda v: self._playing.set() if v else self._playing.clear())
-        export.on_click(lambda _: self.export())
-
-        def download(event, name: str) -> None:
-            path = self.out_dir / name
-            if name == "video.mp4" and not path.is_file() and not self.export():
-                return
-            if not path.is_file():
-                self._fail(f"no {name} yet: press Run first")
-                return
-            event.client.send_file_download(name, path.read_bytes())
-
-        download_motion.on_click(lambda e: download(e, "motion.npz"))
-        download_video.on_click(lambda e: download(e, "video.mp4"))
-
-    def _controller_changed(self) -> None:
-        kind = CONTROLLERS[self._gui["controller"].value]
-        path = self._gui["policy"].value.strip()
-        if kind == "dir" and not path:
-            self._fail("give the policy directory (a run or checkpoint directory)")
-            return
-        self.update(policy=path if kind == "dir" else kind)
-
     def _heading_dragged(self, gizmo) -> None:
         self.set_heading(geometry.heading_from_quat(gizmo.wxyz))
 
@@ -769,24 +648,4 @@ class GraspApp:
             time.sleep(2 * self.playback.dt)
 
 
-def results_table(summary: dict) -> str:
-    """Markdown: success and final errors per world of a `metrics.json` summary."""
-    rows = [
-        "| world | success | lift cm | midpoint cm | heading rad | rotation rad |",
-        "|---|---|---|---|---|---|",
-    ]
-
-    def num(x, scale=1.0):
-        return "-" if x is None else f"{scale * x:.2f}"
-
-    for w in summary["worlds"]:
-        ok = "blew up" if w.get("unstable") else ("yes" if w.get("success") else "no")
-        rows.append(
-            f"| {w['world']} | {ok} | {num(w['max_lift_m'], 100)} | "
-            f"{num(w.get('midpoint_error_cm'))} | {num(w.get('heading_error_rad'))} | "
-            f"{num(w.get('rotation_error_rad'))} |"
-        )
-    return "\n".join(rows)
-
-
-__all__ = ["CLICK_MODES", "GraspApp", "Playback", "Prepared", "results_table"]
+__all__ = ["GraspApp", "Playback", "Prepared"]

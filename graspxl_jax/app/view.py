@@ -23,9 +23,19 @@ MIDPOINT = (30, 110, 230)
 HAND = (235, 200, 170)
 START_HAND = (150, 190, 235)
 PALETTE = np.array(
-    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
-     [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207]]
-)  # fmt: skip
+    [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [127, 127, 127],
+        [188, 189, 34],
+        [23, 190, 207],
+    ]
+)
 ARROW_LENGTH = 0.15
 """Length of a heading arrow (m)."""
 
@@ -77,9 +87,12 @@ def draw_table(scene, top: float = 0.5, half: float = 0.4) -> None:
         "/light", sky_color=(255, 255, 255), ground_color=(120, 120, 130), intensity=1.2
     )
     scene.add_box(
-        "/table", dimensions=(2 * half, 2 * half, 0.02), color=(200, 200, 205),
-        position=(0.0, 0.0, top - 0.01), cast_shadow=False,
-    )  # fmt: skip
+        "/table",
+        dimensions=(2 * half, 2 * half, 0.02),
+        color=(200, 200, 205),
+        position=(0.0, 0.0, top - 0.01),
+        cast_shadow=False,
+    )
     scene.add_grid("/floor", width=3.0, height=3.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
 
 
@@ -126,9 +139,11 @@ def draw_object(scene, geo: ObjectGeometry, on_click, show_pieces: bool, show_po
         points, labels = show_points
         colors = np.where(np.asarray(labels, bool)[:, None], GRASPABLE, NON_GRASPABLE)
         scene.add_point_cloud(
-            "/object/points", points=np.asarray(points, np.float32),
-            colors=colors.astype(np.uint8), point_size=0.003,
-        )  # fmt: skip
+            "/object/points",
+            points=np.asarray(points, np.float32),
+            colors=colors.astype(np.uint8),
+            point_size=0.003,
+        )
     return frame, pieces
 
 
@@ -148,9 +163,13 @@ def draw_sampled(scene, headings: np.ndarray | None, targets: np.ndarray | None)
     scene.add_frame("/sampled", show_axes=False)
     for k, (h, t) in enumerate(zip(headings, targets, strict=True)):
         scene.add_arrows(
-            f"/sampled/{k}", arrow_points(h, t), SAMPLED,
-            shaft_radius=0.004, head_radius=0.009, head_length=0.02,
-        )  # fmt: skip
+            f"/sampled/{k}",
+            arrow_points(h, t),
+            SAMPLED,
+            shaft_radius=0.004,
+            head_radius=0.009,
+            head_length=0.02,
+        )
 
 
 def draw_heading_gizmo(scene, on_update):
@@ -158,9 +177,13 @@ def draw_heading_gizmo(scene, on_update):
     +x and ends at its origin; place the gizmo on the target point, turned by
     `geometry.quat_from_heading`. ``on_update(handle)`` runs when a drag ends."""
     gizmo = scene.add_transform_controls(
-        "/heading", scale=0.1, disable_axes=True, disable_sliders=True, depth_test=False,
+        "/heading",
+        scale=0.1,
+        disable_axes=True,
+        disable_sliders=True,
+        depth_test=False,
         line_width=2.0,
-    )  # fmt: skip
+    )
     draw_heading_arrow(scene, 0.0)
 
     @gizmo.on_update
@@ -177,17 +200,25 @@ def draw_heading_arrow(scene, gap: float) -> None:
     tip = -(gap + 0.005) * geometry.ARROW_AXIS
     tail = tip - ARROW_LENGTH * geometry.ARROW_AXIS
     scene.add_arrows(
-        "/heading/arrow", np.stack([tail, tip])[None], HEADING,
-        shaft_radius=0.005, head_radius=0.012, head_length=0.03,
-    )  # fmt: skip
+        "/heading/arrow",
+        np.stack([tail, tip])[None],
+        HEADING,
+        shaft_radius=0.005,
+        head_radius=0.012,
+        head_length=0.03,
+    )
 
 
 def draw_midpoint_gizmo(scene, on_update):
     """The midpoint marker on a translation gizmo (``/midpoint``); ``on_update(handle)`` runs
     when a drag ends."""
     gizmo = scene.add_transform_controls(
-        "/midpoint", scale=0.06, disable_rotations=True, depth_test=False, line_width=1.5,
-    )  # fmt: skip
+        "/midpoint",
+        scale=0.06,
+        disable_rotations=True,
+        depth_test=False,
+        line_width=1.5,
+    )
     scene.add_icosphere("/midpoint/marker", radius=0.006, color=MIDPOINT)
 
     @gizmo.on_update

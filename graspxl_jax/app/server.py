@@ -417,9 +417,15 @@ class GraspApp:
         bodies = np.stack([geometry.body_poses(model, q, list(meshes)) for q in motion["qpos"]])
         objects = np.concatenate([motion["object_pos"], motion["object_quat"]], axis=-1)
         with self._lock:
+            self.result, self.result_choices = result, choices
+            if self.prepared is None or self.prepared.asset.id != result.asset.id:
+                self._set_status(  # the user loaded another object meanwhile
+                    f"the run of {result.asset.name} finished ({seconds:.1f} s); it is no "
+                    "longer the loaded object: Export still writes it"
+                )
+                return
             self.server.scene.remove_by_name("/hand")
             self._hand_handles = view.draw_hand(self.server.scene, meshes)
-            self.result, self.result_choices = result, choices
             self.playback = Playback(bodies, np.nan_to_num(objects), float(motion["dt"]))
             k, f = bodies.shape[:2]
             g = self._gui

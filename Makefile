@@ -38,7 +38,7 @@ test: setup sysdeps
 test-slow: setup
 	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15 -m slow tests
 
-# Everything, what CI runs (.ci/run): `make test`, then `make test-slow`; ~14 minutes.
+# Everything, what CI runs (.ci/run): `make test`, then `make test-slow`; ~16 minutes on 2 cores.
 test-all: test test-slow
 
 lint: setup

@@ -94,6 +94,16 @@ def test_networks_clip_normalised_observations():
     assert not np.allclose(out[0.0][0], out[0.0][1])
 
 
+def _untrained_logits(net_cfg, obs) -> np.ndarray:
+    """The freshly initialised policy's outputs ``(N, 12)`` (6 means, 6 raw stds) on ``obs``
+    ``(N, 20)``."""
+    normalizer, policy, _ = ckpt.params_template(net_cfg, 20, 6)
+    net = ckpt.network_factory(net_cfg)(
+        20, 6, preprocess_observations_fn=running_statistics.normalize
+    )
+    return np.asarray(net.policy_network.apply(normalizer, policy, obs))
+
+
 def test_the_first_policy_acts_near_zero_with_a_small_output_scale():
     """``policy_output_scale`` 0.01: the untrained policy's mean actions are ~0 (the env's
     guidance alone) and its std softplus(0) + 0.001 everywhere; Brax's own init (1.0) gives
@@ -103,11 +113,7 @@ def test_the_first_policy_acts_near_zero_with_a_small_output_scale():
     for scale in (0.01, 1.0):
         net_cfg = train_config("mano").network
         net_cfg.policy_output_scale = scale
-        normalizer, policy, _ = ckpt.params_template(net_cfg, 20, 6)
-        net = ckpt.network_factory(net_cfg)(
-            20, 6, preprocess_observations_fn=running_statistics.normalize
-        )
-        logits = np.asarray(net.policy_network.apply(normalizer, policy, obs))
+        logits = _untrained_logits(net_cfg, obs)
         mean, raw_std = logits[:, :6], logits[:, 6:]
         spread[scale] = np.abs(mean).max(), np.abs(raw_std).max()
     assert max(spread[0.01]) < 0.03
@@ -123,11 +129,7 @@ def test_policy_init_std_sets_the_first_action_std():
     for init_std, expected in ((0.2, 0.2), (None, float(jax.nn.softplus(0.0)) + 0.001)):
         net_cfg = train_config("mano").network
         net_cfg.policy_init_std = init_std
-        normalizer, policy, _ = ckpt.params_template(net_cfg, 20, 6)
-        net = ckpt.network_factory(net_cfg)(
-            20, 6, preprocess_observations_fn=running_statistics.normalize
-        )
-        logits = np.asarray(net.policy_network.apply(normalizer, policy, obs))
+        logits = _untrained_logits(net_cfg, obs)
         std = np.asarray(jax.nn.softplus(logits[:, 6:])) + 0.001
         np.testing.assert_allclose(std, expected, atol=0.015)  # the 0.01-scaled kernel
         assert np.abs(logits[:, :6]).max() < 0.03

@@ -268,6 +268,31 @@ def test_commit_replaces_a_leftover_chunk_directory(tmp_path):
     assert not any(brax_dir.iterdir())
 
 
+def test_a_committed_chunk_whose_files_changed_is_refused(tmp_path):
+    """The chunk manifest records each file's size and sha256 at commit; a file cut short, one
+    with a byte changed and one removed are each refused by name before orbax reads them (its
+    reader threads would print tracebacks after the error)."""
+    run, brax_dir = tmp_path / "run", tmp_path / "run" / "tmp"
+    (brax_dir / "000000000064" / "d").mkdir(parents=True)
+    (brax_dir / "000000000064" / "d" / "a").write_bytes(b"0123456789")
+    (brax_dir / "000000000064" / ckpt.BRAX_CONFIG).write_text("{}")
+    target = ckpt.commit_chunk(run, brax_dir, 64, {"step": 64})
+    manifest = ckpt.check_chunk(target)
+    assert manifest["step"] == 64 and manifest["files"]["d/a"][0] == 10
+    data = target / "d" / "a"
+    data.write_bytes(b"01234")
+    with pytest.raises(CheckpointError, match=r"d/a has 5 bytes, 10 when written"):
+        ckpt.check_chunk(target)
+    with pytest.raises(CheckpointError, match=r"cannot read the params .* d/a has 5 bytes"):
+        ckpt.load_params(target, None)
+    data.write_bytes(b"0123456780")
+    with pytest.raises(CheckpointError, match="d/a differs from the file written"):
+        ckpt.check_chunk(target)
+    data.unlink()
+    with pytest.raises(CheckpointError, match="d/a is missing"):
+        ckpt.check_chunk(target)
+
+
 def test_eval_every_k_chunks_and_at_each_phase_end():
     cfg = _small(train_config("mano"), total=640, chunk=64)  # 8 fixed + 2 free chunks
     chunks = plan_chunks(cfg)

@@ -112,6 +112,7 @@ def test_resume_after_sigkill(tmp_path):
     out, _ = truncated.communicate(timeout=300)
     assert truncated.returncode == 2, out
     assert f"cannot read the params of checkpoint {ckpt.chunk_dir(damaged, 64)}" in out, out
+    assert "when written (a copy stopped short?)" in out, out
     assert "Traceback" not in out, out
 
     second = _cli(tmp_path, "--resume", str(run))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import math
 import os
@@ -160,6 +161,8 @@ def load_params(path: pathlib.Path, template):
       CheckpointError: unreadable orbax files or params that do not fit the template.
     """
     path = pathlib.Path(path)
+    if (path / CHUNK_MANIFEST).is_file():
+        _check_files(path, read_json(path / CHUNK_MANIFEST))
     try:
         raw = ocp.PyTreeCheckpointer().restore(path.resolve())
     except Exception as e:  # orbax raises many types for missing or damaged files
@@ -194,6 +197,7 @@ def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manif
     found = sorted(p for p in pathlib.Path(brax_dir).iterdir() if p.is_dir())
     if len(found) != 1:
         raise CheckpointError(f"expected one Brax checkpoint in {brax_dir}, found {found}")
+    manifest = {**manifest, "files": _file_digests(found[0])}
     write_json_atomic(found[0] / CHUNK_MANIFEST, manifest)
     target = chunk_dir(run_dir, step)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -203,11 +207,47 @@ def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manif
     return target
 
 
+def _file_digests(path: pathlib.Path) -> dict[str, list]:
+    """``{relative path: [size, sha256]}`` of every file under a chunk directory but our
+    manifest (which holds this list)."""
+    return {
+        str(p.relative_to(path)): [p.stat().st_size, hashlib.sha256(p.read_bytes()).hexdigest()]
+        for p in sorted(pathlib.Path(path).rglob("*"))
+        if p.is_file() and p.name != CHUNK_MANIFEST
+    }
+
+
+def _check_files(path: pathlib.Path, manifest: dict) -> None:
+    """Compare a chunk's files with the sizes and digests its manifest recorded when it was
+    committed (chunks written before the list existed carry none: nothing to compare).
+
+    Orbax meets a damaged file only mid-restore, from its reader threads, which then print
+    tracebacks after the error; checking first turns a short copy into one clear error.
+    """
+    for name, (size, digest) in manifest.get("files", {}).items():
+        f = path / name
+        if not f.is_file():
+            raise CheckpointError(f"cannot read the params of checkpoint {path}: {name} is missing")
+        got = f.stat().st_size
+        if got != size:
+            raise CheckpointError(
+                f"cannot read the params of checkpoint {path}: {name} has {got} bytes, "
+                f"{size} when written (a copy stopped short?)"
+            )
+        if hashlib.sha256(f.read_bytes()).hexdigest() != digest:
+            raise CheckpointError(
+                f"cannot read the params of checkpoint {path}: {name} differs from the file "
+                "written (damaged copy?)"
+            )
+
+
 def check_chunk(path: pathlib.Path) -> dict:
-    """Check that a committed chunk directory is complete; return its manifest.
+    """Check that a committed chunk directory is complete and its files are the ones written;
+    return its manifest.
 
     Raises:
-      CheckpointError: a missing directory, manifest, Brax config or orbax data.
+      CheckpointError: a missing directory, manifest, Brax config or orbax data, or a file
+        whose size or digest is not the one recorded at commit.
     """
     path = pathlib.Path(path)
     if not path.is_dir():
@@ -216,6 +256,7 @@ def check_chunk(path: pathlib.Path) -> dict:
     read_json(path / BRAX_CONFIG)
     if not any(p.name not in (CHUNK_MANIFEST, BRAX_CONFIG) for p in path.iterdir()):
         raise CheckpointError(f"checkpoint {path} has no orbax params")
+    _check_files(path, manifest)
     return manifest
 
 

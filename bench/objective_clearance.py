@@ -24,8 +24,8 @@ import numpy as np
 with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
     from graspxl_jax.bench.clearance import table_penetration
     from graspxl_jax.env.objectives import Objective
+    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.scene.build import SceneConfig, build_scene
-    from graspxl_jax.train.run import resolve_hand
 
 
 def main(argv: list[str] | None = None) -> int:

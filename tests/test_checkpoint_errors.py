@@ -108,8 +108,8 @@ def test_a_policy_for_another_observation_size_is_refused_by_the_env(tmp_path):
     """A sound checkpoint whose network takes 5 observations, given a real env (the tiny test
     hand's, whose observations are many more): refused before any action is computed."""
     from graspxl_jax.env import default_config, make_batched_env
+    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.scene.build import SceneConfig, build_scene
-    from graspxl_jax.train.run import resolve_hand
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))

@@ -11,8 +11,8 @@ import pytest
 from helpers import box_asset
 
 from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.hands import resolve_hand
 from graspxl_jax.scene.build import SceneConfig, build_scene
-from graspxl_jax.train.run import resolve_hand
 
 STEPS = 150
 OPEN_STEPS = 10  # world 2 opens its fingers at full action for these first steps

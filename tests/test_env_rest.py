@@ -9,9 +9,9 @@ from helpers import box_asset, capsule_asset
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import batch as env_batch
 from graspxl_jax.env.config import IMPRATIO
+from graspxl_jax.hands import resolve_hand
 from graspxl_jax.scene.batch import build_object_batch
 from graspxl_jax.scene.build import SceneConfig, build_scene
-from graspxl_jax.train.run import resolve_hand
 
 
 @pytest.fixture(scope="module")

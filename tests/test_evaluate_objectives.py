@@ -236,8 +236,8 @@ def test_pd_controller_closes_near_the_target_or_late():
 
     from graspxl_jax.env import default_config
     from graspxl_jax.evaluate.baseline import pd_controller, pd_env_config
+    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.scene.build import SceneConfig, build_scene
-    from graspxl_jax.train.run import resolve_hand
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))

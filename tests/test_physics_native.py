@@ -20,9 +20,9 @@ from helpers import ORACLE_HAND, _oracle_assets, box_asset, capsule_asset, rollo
 
 from graspxl_jax.env import default_config, make_batched_env, static_maps
 from graspxl_jax.errors import GraspXLError, SceneError
+from graspxl_jax.hands import resolve_hand
 from graspxl_jax.physics import NativePhysics, native_models, resolve_backend
 from graspxl_jax.scene.build import SceneConfig, build_scene
-from graspxl_jax.train.run import resolve_hand
 
 pytestmark = pytest.mark.xdist_group(f"env-{ORACLE_HAND}")  # shares the MJX oracle's compile
 

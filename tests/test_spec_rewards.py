@@ -26,8 +26,8 @@ from helpers import box_asset
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import Features, Objective, default_config, make_batched_env
 from graspxl_jax.env.rewards import reward_terms
+from graspxl_jax.hands import resolve_hand
 from graspxl_jax.scene.build import SceneConfig, build_scene
-from graspxl_jax.train.run import resolve_hand
 
 GROUP = "spec-native"  # xdist group of every test that uses the shared env
 pytestmark = pytest.mark.xdist_group(GROUP)

@@ -304,7 +304,8 @@ def test_eval_every_k_chunks_and_at_each_phase_end():
 
 def test_eval_every_is_not_part_of_a_runs_identity():
     """A run may be resumed with another eval frequency (it does not change the training)."""
-    from graspxl_jax.train.run import resolve_hand, run_identity
+    from graspxl_jax.hands import resolve_hand
+    from graspxl_jax.train.run import run_identity
 
     objects, spec = [("box", box_asset())], resolve_hand("mano")
     a = run_identity(_small(train_config("mano"), 128, 64), spec, objects)
@@ -321,7 +322,9 @@ def test_runs_made_before_a_config_key_existed_resume():
     a stored non-default value or a key this version lacks does not."""
     import copy
 
-    from graspxl_jax.train.run import config_from_dict, resolve_hand, resume_diffs, run_identity
+    from graspxl_jax.hands import resolve_hand
+    from graspxl_jax.train.config import config_from_dict
+    from graspxl_jax.train.run import resume_diffs, run_identity
 
     cfg = _small(train_config("mano"), 128, 64)
     identity = run_identity(cfg, resolve_hand("mano"), [("box", box_asset())])
@@ -359,7 +362,8 @@ def test_resume_refuses_a_mismatched_or_missing_run(tmp_path):
     objects = [("box", box_asset())]
     with pytest.raises(CheckpointError, match="missing file"):
         train(cfg, objects, tmp_path / "none", resume=True, progress=False)
-    from graspxl_jax.train.run import resolve_hand, run_identity
+    from graspxl_jax.hands import resolve_hand
+    from graspxl_jax.train.run import run_identity
 
     run = tmp_path / "run"
     run.mkdir()

@@ -79,7 +79,7 @@ def _controller_setup(args):
     from graspxl_jax.errors import CheckpointError
     from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller, pd_env_config
     from graspxl_jax.evaluate.policy import load_policy, policy_controller
-    from graspxl_jax.train.run import resolve_hand
+    from graspxl_jax.hands import resolve_hand
 
     if args.baseline:
         if not args.hand:

@@ -12,8 +12,7 @@ from brax.training.agents.ppo import networks as ppo_networks
 from graspxl_jax.errors import CheckpointError, HandError
 from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.train import checkpoint as ckpt
-from graspxl_jax.train.config import env_config
-from graspxl_jax.train.run import config_from_dict
+from graspxl_jax.train.config import config_from_dict, env_config
 
 
 @dataclasses.dataclass(frozen=True)

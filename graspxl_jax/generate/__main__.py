@@ -150,10 +150,10 @@ def run(args) -> dict:
     from graspxl_jax.evaluate.data import resolve_sources
     from graspxl_jax.generate.plan import Plan
     from graspxl_jax.generate.run import Job, generate, print_summary
+    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.physics import resolve_backend
     from graspxl_jax.rollout.controllers import choose_controller
     from graspxl_jax.train.config import apply_overrides
-    from graspxl_jax.train.run import resolve_hand
 
     _check(args)
     process, n_processes, barrier = _distributed(args)

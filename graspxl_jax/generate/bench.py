@@ -57,8 +57,8 @@ def rollout_bench(
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
     from graspxl_jax.generate.program import Program, padded_worlds, world_mesh
+    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.scene.build import build_scene
-    from graspxl_jax.train.run import resolve_hand
 
     hand = resolve_hand(hand_name)
     cfg = pd_env_config(default_config("free"))

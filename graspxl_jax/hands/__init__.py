@@ -4,7 +4,14 @@
 >>> model = hand.spec.compile()          # doctest: +SKIP
 """
 
-from graspxl_jax.hands.registry import HANDS, Hand, hand_names, hand_spec, load_hand
+from graspxl_jax.hands.registry import (
+    HANDS,
+    Hand,
+    hand_names,
+    hand_spec,
+    load_hand,
+    resolve_hand,
+)
 from graspxl_jax.hands.spec import (
     HAND_PREFIX,
     WRIST_BODY,
@@ -26,4 +33,5 @@ __all__ = [
     "hand_spec",
     "load_hand",
     "mount_on_wrist",
+    "resolve_hand",
 ]

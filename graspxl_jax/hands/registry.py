@@ -1,9 +1,10 @@
-"""The five hands by name, and `load_hand`."""
+"""The five hands by name, `load_hand`, and `resolve_hand` (a name or ``module:ATTR``)."""
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib
 import pathlib
 
 import mujoco
@@ -131,3 +132,17 @@ def load_hand(name: str, *, mano_pkl: str | pathlib.Path | None = None, betas=No
     else:
         bare = info.build()
     return Hand(info=info, spec=mount_on_wrist(bare, info))
+
+
+def resolve_hand(name: str) -> HandSpec:
+    """A registered hand, or ``package.module:ATTR`` naming a `HandSpec` (a new hand)."""
+    if ":" not in name:
+        return hand_spec(name)
+    module, _, attr = name.partition(":")
+    try:
+        spec = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as e:
+        raise HandError(f"cannot import hand {name!r}: {e}") from None
+    if not isinstance(spec, HandSpec):
+        raise HandError(f"{name!r} is a {type(spec).__name__}, not a HandSpec")
+    return spec

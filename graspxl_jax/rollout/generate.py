@@ -112,9 +112,9 @@ def check_inputs(
     Raises:
       GraspXLError: (a subclass for) the first bad input.
     """
+    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.physics import resolve_backend
     from graspxl_jax.train.config import apply_overrides
-    from graspxl_jax.train.run import resolve_hand
 
     backend = resolve_backend(backend)
     if threads is not None and threads < 1:
@@ -210,7 +210,7 @@ def replay(simulator: Simulator, motion: dict) -> dict[str, np.ndarray]:
 def simulator_for(motion: dict, cache_dir=None) -> Simulator:
     """A simulator rebuilt from a saved motion's metadata (hand, object, selector, config, K,
     and the controller it recorded, whose actions `replay` ignores)."""
-    from graspxl_jax.train.run import resolve_hand
+    from graspxl_jax.hands import resolve_hand
 
     meta = motion["meta"]
     policy = meta["controller"].get("policy", "pd")

@@ -3,8 +3,15 @@
 ``python -m graspxl_jax.train --hand mano`` runs it; `train` is the same from Python.
 """
 
-from graspxl_jax.train.config import Chunk, apply_overrides, env_config, plan_chunks, train_config
-from graspxl_jax.train.run import DEFAULT_OBJECTS, load_objects, resolve_hand, train
+from graspxl_jax.train.config import (
+    Chunk,
+    apply_overrides,
+    config_from_dict,
+    env_config,
+    plan_chunks,
+    train_config,
+)
+from graspxl_jax.train.run import DEFAULT_OBJECTS, load_objects, train
 from graspxl_jax.train.wrappers import AutoResetInfo, episode_length, wrap_for_training
 
 __all__ = [
@@ -12,11 +19,11 @@ __all__ = [
     "AutoResetInfo",
     "Chunk",
     "apply_overrides",
+    "config_from_dict",
     "env_config",
     "episode_length",
     "load_objects",
     "plan_chunks",
-    "resolve_hand",
     "train",
     "train_config",
     "wrap_for_training",

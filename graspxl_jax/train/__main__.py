@@ -49,8 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _config(args):
     """The run's config (and object sources) from the CLI, or from the run when resuming."""
     from graspxl_jax.train.checkpoint import RUN_MANIFEST, read_json
-    from graspxl_jax.train.config import apply_overrides, train_config
-    from graspxl_jax.train.run import DEFAULT_OBJECTS, config_from_dict
+    from graspxl_jax.train.config import apply_overrides, config_from_dict, train_config
+    from graspxl_jax.train.run import DEFAULT_OBJECTS
 
     if args.resume:
         identity = read_json(pathlib.Path(args.resume) / RUN_MANIFEST).get("identity", {})

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from ml_collections import config_dict
 
 from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, set_phase
-from graspxl_jax.errors import GraspXLError
+from graspxl_jax.errors import CheckpointError, GraspXLError
 
 # Per-hand deviations from the common settings (dotted keys). Hands whose collision geometry
 # is mostly meshes step slower in MJX, so they get fewer parallel worlds per GPU.
@@ -209,3 +209,61 @@ def evaluates(chunks: list[Chunk], chunk: Chunk, every: int) -> bool:
     """Whether ``chunk`` ends with Brax's eval: every ``every``-th chunk and each phase's last."""
     last_of_phase = chunk.index + 1 == len(chunks) or chunks[chunk.index + 1].phase != chunk.phase
     return last_of_phase or (chunk.index + 1) % every == 0
+
+
+def _tuples(x):
+    if isinstance(x, dict):
+        return {k: _tuples(v) for k, v in x.items()}
+    return tuple(_tuples(v) for v in x) if isinstance(x, list) else x
+
+
+def config_from_dict(data: dict):
+    """A run's stored config (``manifest.json`` ``identity.config``) as a locked ConfigDict.
+
+    Raises:
+      CheckpointError: the stored config is missing or has keys this version does not know.
+    """
+    if not data.get("hand"):
+        raise CheckpointError("the run manifest holds no config")
+    cfg = train_config(data["hand"])
+    stored = _with_legacy_values(_tuples(data))
+    unknown = _unknown_keys(stored, cfg.to_dict())
+    if unknown:
+        raise CheckpointError(f"the run's config has keys this version lacks: {unknown[:5]}")
+    try:
+        with cfg.unlocked():
+            cfg.update(stored)
+    except (TypeError, KeyError) as e:
+        raise CheckpointError(f"the run's config does not fit this version: {e}") from None
+    return cfg
+
+
+def _with_legacy_values(stored: dict) -> dict:
+    """Keys added with a default that changed behaviour, at the value that keeps it for runs
+    made before them: no observation clip, Brax's policy init, the spin penalty that
+    ``object_velocity`` then included (their episodes had no lift, so its linear part is
+    unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance,
+    world-frame wrist residuals and no guidance press."""
+    if "network" in stored:
+        stored["network"].setdefault("obs_clip", 0.0)
+        stored["network"].setdefault("policy_output_scale", 1.0)
+    if "env" in stored:
+        stored["env"].setdefault("impratio", 1.0)
+        stored["env"].setdefault("finger_guidance", False)
+        stored["env"].setdefault("wrist_action_frame", "world")
+        stored["env"].setdefault("guidance_press", 0.0)
+    for scales in stored.get("reward", {}).values():
+        if "object_velocity" in scales:
+            scales.setdefault("object_spin", scales["object_velocity"])
+    return stored
+
+
+def _unknown_keys(stored: dict, known: dict, prefix: str = "") -> list[str]:
+    """Dotted keys of ``stored`` that ``known`` lacks."""
+    out = []
+    for k, v in stored.items():
+        if k not in known:
+            out.append(prefix + k)
+        elif isinstance(v, dict) and isinstance(known[k], dict):
+            out += _unknown_keys(v, known[k], f"{prefix}{k}.")
+    return out

@@ -10,7 +10,6 @@ learning rate) is not carried over, since Brax does not save it.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import json
 import pathlib
 import time
@@ -20,15 +19,21 @@ import jax
 from brax.training.agents.ppo import train as ppo
 
 from graspxl_jax.env import make_batched_env
-from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
-from graspxl_jax.hands import HandSpec, hand_id, hand_spec
+from graspxl_jax.errors import CheckpointError, GraspXLError
+from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
 from graspxl_jax.physics import resolve_backend
 from graspxl_jax.provenance import machine_record
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
-from graspxl_jax.train.config import Chunk, env_config, evaluates, plan_chunks, train_config
+from graspxl_jax.train.config import (
+    Chunk,
+    config_from_dict,
+    env_config,
+    evaluates,
+    plan_chunks,
+)
 from graspxl_jax.train.log import RunLogger
 from graspxl_jax.train.wrappers import episode_length, wrap_for_training
 
@@ -36,20 +41,6 @@ from graspxl_jax.train.wrappers import episode_length, wrap_for_training
 DEFAULT_OBJECTS = tuple(
     f"procedural:{f}-0000" for f in ("mug", "bottle", "wine_glass", "hammer", "knife", "scissors")
 )
-
-
-def resolve_hand(name: str) -> HandSpec:
-    """A registered hand, or ``package.module:ATTR`` naming a `HandSpec` (a new hand)."""
-    if ":" not in name:
-        return hand_spec(name)
-    module, _, attr = name.partition(":")
-    try:
-        spec = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as e:
-        raise HandError(f"cannot import hand {name!r}: {e}") from None
-    if not isinstance(spec, HandSpec):
-        raise HandError(f"{name!r} is a {type(spec).__name__}, not a HandSpec")
-    return spec
 
 
 def load_objects(
@@ -353,61 +344,3 @@ def train(
             seconds = time.monotonic() - chunk_start
             chunk_s.append(max(seconds - (clock.seconds - compile_start), 0.25 * seconds))
     return manifest
-
-
-def _tuples(x):
-    if isinstance(x, dict):
-        return {k: _tuples(v) for k, v in x.items()}
-    return tuple(_tuples(v) for v in x) if isinstance(x, list) else x
-
-
-def config_from_dict(data: dict):
-    """A run's stored config (``manifest.json`` ``identity.config``) as a locked ConfigDict.
-
-    Raises:
-      CheckpointError: the stored config is missing or has keys this version does not know.
-    """
-    if not data.get("hand"):
-        raise CheckpointError("the run manifest holds no config")
-    cfg = train_config(data["hand"])
-    stored = _with_legacy_values(_tuples(data))
-    unknown = _unknown_keys(stored, cfg.to_dict())
-    if unknown:
-        raise CheckpointError(f"the run's config has keys this version lacks: {unknown[:5]}")
-    try:
-        with cfg.unlocked():
-            cfg.update(stored)
-    except (TypeError, KeyError) as e:
-        raise CheckpointError(f"the run's config does not fit this version: {e}") from None
-    return cfg
-
-
-def _with_legacy_values(stored: dict) -> dict:
-    """Keys added with a default that changed behaviour, at the value that keeps it for runs
-    made before them: no observation clip, Brax's policy init, the spin penalty that
-    ``object_velocity`` then included (their episodes had no lift, so its linear part is
-    unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance,
-    world-frame wrist residuals and no guidance press."""
-    if "network" in stored:
-        stored["network"].setdefault("obs_clip", 0.0)
-        stored["network"].setdefault("policy_output_scale", 1.0)
-    if "env" in stored:
-        stored["env"].setdefault("impratio", 1.0)
-        stored["env"].setdefault("finger_guidance", False)
-        stored["env"].setdefault("wrist_action_frame", "world")
-        stored["env"].setdefault("guidance_press", 0.0)
-    for scales in stored.get("reward", {}).values():
-        if "object_velocity" in scales:
-            scales.setdefault("object_spin", scales["object_velocity"])
-    return stored
-
-
-def _unknown_keys(stored: dict, known: dict, prefix: str = "") -> list[str]:
-    """Dotted keys of ``stored`` that ``known`` lacks."""
-    out = []
-    for k, v in stored.items():
-        if k not in known:
-            out.append(prefix + k)
-        elif isinstance(v, dict) and isinstance(known[k], dict):
-            out += _unknown_keys(v, known[k], f"{prefix}{k}.")
-    return out

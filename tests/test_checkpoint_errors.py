@@ -20,9 +20,9 @@ from flax.training import orbax_utils
 from helpers import box_asset
 from orbax import checkpoint as ocp
 
+from graspxl_jax import control
+from graspxl_jax.control import load_policy
 from graspxl_jax.errors import CheckpointError, GraspXLError
-from graspxl_jax.evaluate.policy import load_policy
-from graspxl_jax.rollout import controllers
 from graspxl_jax.rollout.__main__ import main
 from graspxl_jax.train import apply_overrides, train_config
 from graspxl_jax.train import checkpoint as ckpt
@@ -115,10 +115,41 @@ def test_a_policy_for_another_observation_size_is_refused_by_the_env(tmp_path):
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     env = make_batched_env(scene, [box_asset()], 1, default_config("free"), backend="native")
     assert env.observation_size != OBS
-    choice = controllers.choose_controller(None, str(_checkpoint(tmp_path / "policy")))
+    choice = control.build(policy=str(_checkpoint(tmp_path / "policy")))
     with pytest.raises(
         CheckpointError, match=f"takes {OBS} observations; this env gives {env.observation_size}"
     ):
         choice.make(env)
     assert issubclass(CheckpointError, GraspXLError)
     np.testing.assert_equal(choice.policy.observation_size, OBS)
+
+
+def test_a_policy_restores_the_scene_it_trained_in(tmp_path):
+    """A run's stored scene config comes back with its policy (evaluation, rollouts); a run
+    made before the config was stored counts at the default; other physics only when named."""
+    from graspxl_jax.scene.build import SceneConfig
+
+    stored = ["scene.object_friction=2.0", "scene.cone=elliptic"]
+    choice = control.build(policy=str(_checkpoint(tmp_path / "new", stored)))
+    scene = choice.scene_config(n_pieces=3)
+    assert (scene.object_friction, scene.cone, scene.n_pieces) == (2.0, "elliptic", 3)
+    assert choice.scene_config(object_friction=None).object_friction is None
+    old = _checkpoint(tmp_path / "old")
+    manifest = json.loads((old / ckpt.CHUNK_MANIFEST).read_text())
+    del manifest["identity"]["config"]["scene"]
+    (old / ckpt.CHUNK_MANIFEST).write_text(json.dumps(manifest))
+    assert load_policy(old).scene_config == SceneConfig()
+
+
+@pytest.mark.parametrize("run", ["mano-cpu-cap"])
+def test_a_run_made_before_the_scene_was_stored_still_loads(run):
+    """A committed run whose manifest holds no scene config loads, at the default scene."""
+    from graspxl_jax.scene.build import SceneConfig
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "runs" / run
+    if not (path / ckpt.RUN_MANIFEST).is_file():
+        pytest.skip(f"{path} is not in this checkout")
+    policy = load_policy(path, hand="mano")
+    if "scene" not in ckpt.read_json(path / ckpt.RUN_MANIFEST)["identity"]["config"]:
+        assert policy.scene_config == SceneConfig()
+    assert control.build(policy=str(path)).env_config().phase == "free"

@@ -10,11 +10,11 @@ import pathlib
 import numpy as np
 import pytest
 
+from graspxl_jax.control import PDBaseline, find_checkpoint, load_policy
 from graspxl_jax.env import Objective
 from graspxl_jax.env.grasp_env import closed_pose
 from graspxl_jax.errors import CheckpointError, HandError, ObjectiveError
 from graspxl_jax.evaluate import data
-from graspxl_jax.evaluate.baseline import PDBaseline
 from graspxl_jax.evaluate.objectives import (
     match_objects,
     object_seed,
@@ -22,7 +22,6 @@ from graspxl_jax.evaluate.objectives import (
     read_objectives,
     to_entries,
 )
-from graspxl_jax.evaluate.policy import find_checkpoint, load_policy
 from graspxl_jax.evaluate.protocol import _chunk_length, plan_trials
 from graspxl_jax.objects import split_names
 
@@ -204,7 +203,7 @@ def test_load_policy_restores_params_and_acts(tmp_path):
     from flax.training import orbax_utils
     from orbax import checkpoint as ocp
 
-    from graspxl_jax.evaluate.policy import policy_controller
+    from graspxl_jax.control import policy_controller
     from graspxl_jax.train import apply_overrides, train_config
     from graspxl_jax.train import checkpoint as ckpt
 
@@ -234,8 +233,8 @@ def test_load_policy_restores_params_and_acts(tmp_path):
 def test_pd_controller_closes_near_the_target_or_late():
     import types
 
+    from graspxl_jax.control import pd_controller, pd_env_config
     from graspxl_jax.env import default_config
-    from graspxl_jax.evaluate.baseline import pd_controller, pd_env_config
     from graspxl_jax.hands import resolve_hand
     from graspxl_jax.scene.build import SceneConfig, build_scene
 

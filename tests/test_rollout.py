@@ -17,9 +17,10 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from graspxl_jax.errors import CheckpointError
+from graspxl_jax import control
+from graspxl_jax.control import choice as control_choice
+from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
 from graspxl_jax.rollout import (
-    controllers,
     export,
     held_frames,
     load_motion,
@@ -261,15 +262,35 @@ def test_policy_for_another_hand_fails(tmp_path, capsys, monkeypatch):
 
 
 def test_shipped_policy_or_pd_fallback(tmp_path, monkeypatch):
-    monkeypatch.setattr(controllers, "POLICIES_DIR", tmp_path)
-    choice = controllers.choose_controller(None)
+    monkeypatch.setattr(control_choice, "POLICIES_DIR", tmp_path)
+    choice = control.build()
     assert choice.kind == "pd" and choice.hand == "mano" and "no shipped policy" in choice.warning
-    assert controllers.choose_controller("allegro", "pd").warning is None
+    assert control.build("policy", "allegro", "pd").warning is None
     # A policy folder dropped in place is what the rollout then loads (here: a broken one).
     _fake_checkpoint(tmp_path / "mano", "mano")
     with pytest.raises(CheckpointError, match="shipped policy of 'mano' is broken"):
-        controllers.choose_controller("mano")
-    assert controllers.shipped_policy_dir("mano") == tmp_path / "mano"
+        control.build(hand="mano")
+    assert control.shipped_policy_dir("mano") == tmp_path / "mano"
+
+
+def test_build_gives_each_kind_its_config_and_description():
+    """`control.build`: the baselines' env configs (PD: finger guidance and press off), scene
+    configs (the defaults, plus named changes) and descriptions; bad arguments refused."""
+    pd, guidance = control.build("pd", "mano"), control.build("guidance", "mano")
+    assert pd.describe()["controller"] == "pd" and "closure" in pd.describe()["baseline"]
+    assert guidance.describe() == dict(controller="guidance") and guidance.baseline is None
+    assert not pd.env_config().finger_guidance and guidance.env_config().finger_guidance
+    assert pd.env_config().lift_steps == control.LIFT_STEPS and pd.env_config().phase == "free"
+    assert pd.scene_config(n_pieces=3).n_pieces == 3
+    assert pd.scene_config().object_friction == 3.0
+    with pytest.raises(GraspXLError, match="no_such_setting"):
+        pd.scene_config(no_such_setting=1)
+    with pytest.raises(GraspXLError, match="kind must be one of"):
+        control.build("random")
+    with pytest.raises(GraspXLError, match="takes no policy"):
+        control.build("guidance", "mano", "/some/run")
+    with pytest.raises(HandError):
+        control.build("pd", "no_such_hand")
 
 
 def test_hand_meshes_follow_the_geoms(simulator, motion):

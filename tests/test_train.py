@@ -323,17 +323,22 @@ def test_runs_made_before_a_config_key_existed_resume():
     import copy
 
     from graspxl_jax.hands import resolve_hand
-    from graspxl_jax.train.config import config_from_dict
+    from graspxl_jax.scene.build import SceneConfig
+    from graspxl_jax.train.config import config_from_dict, scene_config
     from graspxl_jax.train.run import resume_diffs, run_identity
 
     cfg = _small(train_config("mano"), 128, 64)
     identity = run_identity(cfg, resolve_hand("mano"), [("box", box_asset())])
     older = copy.deepcopy(identity)
     del older["config"]["log_every_steps"]
+    del older["config"]["scene"]  # runs before the scene was stored: the default physics
     assert resume_diffs(older, identity) == []
+    assert scene_config(config_from_dict(older["config"])) == SceneConfig()
     changed = copy.deepcopy(identity)
     changed["config"]["log_every_steps"] = 5
     assert any("log_every_steps" in d for d in resume_diffs(changed, identity))
+    changed["config"]["scene"]["table_friction"] = 2.0
+    assert any("scene.table_friction" in d for d in resume_diffs(changed, identity))
     # Keys whose default changed behaviour read back at the old behaviour's value.
     legacy = copy.deepcopy(older)
     del legacy["config"]["network"]["obs_clip"]

@@ -1,4 +1,5 @@
-"""The "PD" baseline: a static grasp reference reached by PD control, as an action function.
+"""The two baselines as action functions: "PD" (a static grasp reference reached by PD control)
+and "guidance" (zero actions: the env's wrist and finger guidance alone, where a policy starts).
 
 The paper's PD baseline drives the hand's PD controller to a grasp pose found by optimisation
 (SynH2R's). Ours is a documented heuristic that needs no optimisation and no training:
@@ -93,12 +94,12 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
     if cfg.finger_guidance:
         raise ValueError(
             "the PD baseline closes the fingers itself: give it an env config with "
-            "finger_guidance=False (evaluate.baseline.pd_env_config)"
+            "finger_guidance=False (control.pd_env_config)"
         )
     if cfg.guidance_press:
         raise ValueError(
             "the PD baseline presses itself: give it an env config with guidance_press=0 "
-            "(evaluate.baseline.pd_env_config)"
+            "(control.pd_env_config)"
         )
     idx, m = scene.index, scene.mj_model
     fingers = np.asarray(idx.finger_actuator_ids)
@@ -123,5 +124,15 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
         wrist = jnp.clip(push / std_wrist, -1.0, 1.0)
         action = jnp.zeros((target.shape[0], nu)).at[:, fingers].set(finger)
         return action.at[:, slides].set(wrist)
+
+    return controller
+
+
+def guidance_controller(action_size: int) -> Controller:
+    """The guidance baseline: zero actions ``(N, action_size)``, so the env's own wrist and finger
+    guidance (and press) act alone; what an untrained policy's residual starts from."""
+
+    def controller(state: State) -> jax.Array:
+        return jnp.zeros((state.obs.shape[0], action_size))
 
     return controller

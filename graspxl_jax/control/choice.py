@@ -1,7 +1,11 @@
-"""Which controller drives a rollout: a trained policy, the shipped one, or the PD baseline.
+"""Which controller drives an episode: a trained policy, the shipped one, or a baseline.
+
+`build` is the one way every command (evaluate, rollout, generate, experiment, app) turns its
+arguments into a `ControllerChoice`: the controller's hand, its env config, its scene config
+and, once an env exists, its batched ``controller(state) -> action``.
 
 Shipped policies live in ``graspxl_jax/policies/<hand>/``: a run directory or a checkpoint
-directory as `graspxl_jax.evaluate.load_policy` reads it. Dropping one there is all it takes
+directory as `graspxl_jax.control.load_policy` reads it. Dropping one there is all it takes
 for the rollout (and its defaults) to use it; until then the PD baseline stands in, with a
 warning.
 """
@@ -11,19 +15,38 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 
+from graspxl_jax.control.baselines import (
+    Controller,
+    PDBaseline,
+    guidance_controller,
+    pd_controller,
+    pd_env_config,
+)
+from graspxl_jax.control.policy import Policy, load_policy, policy_controller
 from graspxl_jax.env import WorldBatch, default_config
-from graspxl_jax.errors import CheckpointError
-from graspxl_jax.evaluate.baseline import Controller, PDBaseline, pd_controller, pd_env_config
-from graspxl_jax.evaluate.policy import Policy, load_policy, policy_controller
+from graspxl_jax.errors import CheckpointError, GraspXLError, SceneError
+from graspxl_jax.hands import HandSpec, resolve_hand
+from graspxl_jax.scene.build import SceneConfig
 
 POLICIES_DIR = pathlib.Path(__file__).resolve().parents[1] / "policies"
 """Where shipped policies live, one folder per hand name."""
 
 LIFT_STEPS = 50
-"""Lift steps of a rollout episode (the evaluation protocol's)."""
+"""Lift steps of an episode (the evaluation protocol's)."""
 
 PD = "pd"
-"""The ``--policy`` value that selects the PD baseline."""
+"""The kind (and the rollout CLIs' ``--policy`` value) of the PD baseline."""
+
+GUIDANCE = "guidance"
+"""The kind of the guidance baseline (zero actions)."""
+
+POLICY = "policy"
+"""The kind of a trained policy."""
+
+KINDS = (POLICY, PD, GUIDANCE)
+
+DEFAULT_HAND = "mano"
+"""The hand of a baseline or shipped policy when none is named."""
 
 
 def shipped_policy_dir(hand: str) -> pathlib.Path:
@@ -33,11 +56,13 @@ def shipped_policy_dir(hand: str) -> pathlib.Path:
 
 @dataclasses.dataclass(frozen=True)
 class ControllerChoice:
-    """The controller of a rollout, before any env exists.
+    """A controller before any env exists (from `build`).
 
     Attributes:
-      kind: ``"policy"`` or ``"pd"``.
-      hand: the hand name the controller acts for.
+      kind: one of `KINDS`.
+      hand: the hand name the controller acts for (as given: a registered name or
+        ``module:ATTR``).
+      spec: that hand.
       policy: the loaded policy (kind ``"policy"``), else None.
       baseline: the PD settings (kind ``"pd"``), else None.
       warning: a note for the user (e.g. no shipped policy yet), or None.
@@ -45,18 +70,38 @@ class ControllerChoice:
 
     kind: str
     hand: str
+    spec: HandSpec
     policy: Policy | None = None
     baseline: PDBaseline | None = None
     warning: str | None = None
 
-    def env_config(self):
-        """The env config of a rollout: the policy's env settings (or the defaults, the PD
-        baseline's: finger guidance off), phase ``free``, with `LIFT_STEPS` lift steps."""
+    def env_config(self, lift_steps: int = LIFT_STEPS):
+        """The env config of an episode, phase ``free`` with ``lift_steps`` lift steps: the
+        policy's env settings, else the defaults (the PD baseline's with finger guidance and
+        press off, `pd_env_config`)."""
         if self.policy is not None:
-            return self.policy.env_config(LIFT_STEPS)
+            return self.policy.env_config(lift_steps)
         cfg = default_config("free")
-        cfg.lift_steps = LIFT_STEPS
-        return pd_env_config(cfg)
+        cfg.lift_steps = lift_steps
+        return pd_env_config(cfg) if self.kind == PD else cfg
+
+    def scene_config(self, **changes) -> SceneConfig:
+        """The scene settings of an episode: the policy's (what its run trained with), else the
+        defaults, with ``changes`` set.
+
+        ``n_pieces`` is the objects' piece count, not a setting of the controller. Any other key
+        in ``changes`` is an explicit override of the physics a policy trained with (e.g. the
+        experiments' ``object_friction=None``, each object's own friction): naming it is the
+        only way to evaluate a policy in other physics than its run's.
+
+        Raises:
+          SceneError: an unknown key, or a value `SceneConfig` rejects.
+        """
+        base = self.policy.scene_config if self.policy is not None else SceneConfig()
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(SceneConfig)})
+        if unknown:
+            raise SceneError(f"unknown scene settings {unknown}")
+        return dataclasses.replace(base, **changes)
 
     def make(self, env: WorldBatch) -> Controller:
         """The batched controller for ``env``.
@@ -64,7 +109,9 @@ class ControllerChoice:
         Raises:
           CheckpointError: the policy's observation size is not the env's.
         """
-        if self.policy is None:
+        if self.kind == GUIDANCE:
+            return guidance_controller(env.action_size)
+        if self.kind == PD:
             return pd_controller(env.unwrapped.scene, env.unwrapped.config, self.baseline)
         if env.observation_size != self.policy.observation_size:
             raise CheckpointError(
@@ -74,44 +121,68 @@ class ControllerChoice:
         return policy_controller(self.policy)
 
     def describe(self) -> dict:
-        """JSON-able description (for metrics.json and the motion's metadata)."""
-        if self.policy is None:
+        """JSON-able description (evaluation protocols, metrics.json, a motion's metadata):
+        ``controller`` (the kind), plus ``policy`` and ``steps_done`` of a policy or
+        ``baseline`` (its settings) of the PD baseline."""
+        if self.kind == POLICY:
+            return dict(
+                controller=POLICY,
+                policy=str(self.policy.path),
+                steps_done=self.policy.manifest.get("steps_done"),
+            )
+        if self.kind == PD:
             return dict(controller=PD, baseline=dataclasses.asdict(self.baseline))
-        return dict(
-            controller="policy",
-            policy=str(self.policy.path),
-            steps_done=self.policy.manifest.get("steps_done"),
-        )
+        return dict(controller=self.kind)
 
 
-def choose_controller(hand: str | None, policy: str | None = None) -> ControllerChoice:
-    """Resolve ``--hand`` and ``--policy`` to a controller (no env, no compile).
+def build(
+    kind: str = POLICY, hand: str | None = None, policy: str | pathlib.Path | None = None
+) -> ControllerChoice:
+    """The controller of plain arguments (no env, no compile).
 
     Args:
-      hand: the hand name (None: the policy's hand, else ``"mano"``).
-      policy: a policy directory, `PD`, or None for the shipped policy of the hand (the PD
-        baseline when there is none yet, with a warning).
+      kind: ``"policy"`` (a trained policy), ``"pd"`` (the PD baseline) or ``"guidance"``
+        (zero actions).
+      hand: the hand name, or ``module:ATTR`` (None: the policy's, else ``"mano"``); a
+        policy's must match.
+      policy: with kind ``"policy"``: a run or checkpoint directory, or None for the shipped
+        policy of the hand (the PD baseline when there is none yet, with a warning). The rollout
+        CLIs' ``--policy pd`` is accepted as kind ``"pd"``.
 
     Raises:
-      CheckpointError: a policy directory that is missing or not a policy.
-      HandError: a policy trained for another hand than ``hand``.
+      GraspXLError: an unknown kind, or a policy given to a baseline.
+      HandError: an unknown hand (before any policy is read), or a policy trained for another
+        hand than ``hand``.
+      CheckpointError: a policy directory that is missing or not a policy, or a broken
+        shipped policy.
     """
-    if policy == PD:
-        hand = hand or "mano"
-        return ControllerChoice(PD, hand, baseline=PDBaseline())
+    if kind not in KINDS:
+        raise GraspXLError(f"controller kind must be one of {', '.join(KINDS)}; got {kind!r}")
+    if kind == POLICY and str(policy) == PD:
+        kind, policy = PD, None
+    if kind != POLICY and policy is not None:
+        raise GraspXLError(f"the {kind} baseline takes no policy (got {policy})")
+    if hand is not None:
+        resolve_hand(hand)  # an unknown hand fails before a policy is read
+    if kind == PD:
+        hand = hand or DEFAULT_HAND
+        return ControllerChoice(PD, hand, resolve_hand(hand), baseline=PDBaseline())
+    if kind == GUIDANCE:
+        hand = hand or DEFAULT_HAND
+        return ControllerChoice(GUIDANCE, hand, resolve_hand(hand))
     if policy is not None:
         loaded = load_policy(policy, hand)
-        return ControllerChoice("policy", loaded.hand, policy=loaded)
-    hand = hand or "mano"
+        return ControllerChoice(POLICY, loaded.hand, resolve_hand(loaded.hand), policy=loaded)
+    hand = hand or DEFAULT_HAND
     shipped = shipped_policy_dir(hand)
     if shipped.is_dir() and any(shipped.iterdir()):
         try:
             loaded = load_policy(shipped, hand)
         except CheckpointError as e:
             raise CheckpointError(f"the shipped policy of {hand!r} is broken: {e}") from None
-        return ControllerChoice("policy", loaded.hand, policy=loaded)
+        return ControllerChoice(POLICY, loaded.hand, resolve_hand(loaded.hand), policy=loaded)
     warning = (
         f"warning: no shipped policy for hand {hand!r} yet ({shipped} is missing); using the "
         "PD baseline, which does not grasp as a trained policy would (pass --policy DIR)"
     )
-    return ControllerChoice(PD, hand, baseline=PDBaseline(), warning=warning)
+    return ControllerChoice(PD, hand, resolve_hand(hand), baseline=PDBaseline(), warning=warning)

@@ -1,4 +1,9 @@
-"""Trained policies from disk: a run directory, or one checkpoint directory, to a controller."""
+"""Trained policies from disk: a run directory, or one checkpoint directory, to a controller.
+
+A policy brings what it was trained with: its env settings (`Policy.env_config`) and the
+physics of its scene (`Policy.scene_config`, the run's stored ``scene`` config; a run made
+before that was stored counts at the default `SceneConfig`, the rule of `config_from_dict`).
+"""
 
 from __future__ import annotations
 
@@ -9,10 +14,11 @@ import jax
 from brax.training.acme import running_statistics
 from brax.training.agents.ppo import networks as ppo_networks
 
+from graspxl_jax.control.baselines import Controller
 from graspxl_jax.errors import CheckpointError, HandError
-from graspxl_jax.evaluate.baseline import Controller
+from graspxl_jax.scene.build import SceneConfig
 from graspxl_jax.train import checkpoint as ckpt
-from graspxl_jax.train.config import config_from_dict, env_config
+from graspxl_jax.train.config import config_from_dict, env_config, scene_config
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,6 +50,12 @@ class Policy:
         cfg = env_config(self.train_config, "free")
         cfg.lift_steps = lift_steps
         return cfg
+
+    @property
+    def scene_config(self) -> SceneConfig:
+        """The scene settings the run trained with (``n_pieces`` at its default: the objects
+        being evaluated give it)."""
+        return scene_config(self.train_config)
 
 
 def find_checkpoint(path: str | pathlib.Path) -> pathlib.Path:

@@ -12,7 +12,6 @@ and every trial. See docs/evaluation.md.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import pathlib
@@ -71,48 +70,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _controller_setup(args):
-    """``(hand spec, env config, make_controller, description)`` of the policy or baseline."""
-    import jax.numpy as jnp
+def controller_of(args):
+    """The `graspxl_jax.control.ControllerChoice` of ``--policy`` or ``--baseline`` and ``--hand``.
 
-    from graspxl_jax.env import default_config
-    from graspxl_jax.errors import CheckpointError
-    from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller, pd_env_config
-    from graspxl_jax.evaluate.policy import load_policy, policy_controller
-    from graspxl_jax.hands import resolve_hand
+    Raises:
+      HandError: a baseline without ``--hand``, or a policy of another hand.
+      CheckpointError: a policy directory that is not a policy.
+    """
+    from graspxl_jax import control
 
     if args.baseline:
         if not args.hand:
             raise HandError(f"--baseline {args.baseline} needs --hand")
-        cfg = default_config("free")
-        cfg.lift_steps = LIFT_STEPS
-        if args.baseline == "guidance":
-
-            def make(env):
-                return lambda state: jnp.zeros((state.obs.shape[0], env.action_size))
-
-            return resolve_hand(args.hand), cfg, make, dict(baseline="guidance")
-        pd_env_config(cfg)
-        baseline = PDBaseline()
-
-        def make(env):
-            return pd_controller(env.unwrapped.scene, env.unwrapped.config, baseline)
-
-        info = dict(baseline=dataclasses.asdict(baseline))
-        return resolve_hand(args.hand), cfg, make, info
-    policy = load_policy(args.policy, args.hand)
-    controller = policy_controller(policy)
-
-    def make(env):
-        if env.observation_size != policy.observation_size:
-            raise CheckpointError(
-                f"policy {policy.path} takes {policy.observation_size} observations; this env "
-                f"gives {env.observation_size} (a different hand or env version?)"
-            )
-        return controller
-
-    info = dict(policy=str(policy.path), steps_done=policy.manifest.get("steps_done"))
-    return resolve_hand(policy.hand), policy.env_config(LIFT_STEPS), make, info
+        return control.build(args.baseline, args.hand)
+    return control.build("policy", args.hand, args.policy)
 
 
 def run(args) -> dict:
@@ -126,8 +97,9 @@ def run(args) -> dict:
 
     if args.per_object < 0 or args.max_worlds < 1:
         raise GraspXLError("--per-object must be >= 0 and --max-worlds >= 1")
-    hand, cfg, make_controller, who = _controller_setup(args)
-    apply_overrides(cfg, args.set)
+    choice = controller_of(args)
+    cfg = apply_overrides(choice.env_config(LIFT_STEPS), args.set)
+    who = choice.describe()
     specs = read_objectives(args.objectives) if args.objectives else []
     sources = data.resolve_sources(args.objects, args.data_root)
     objects, dropped = data.prepare_objects(sources, args.object_cache, args.jobs)
@@ -141,10 +113,10 @@ def run(args) -> dict:
     }
     matched = match_objects(specs, aliases, skipped)
     result = evaluate(
-        hand,
+        choice.spec,
         objects,
         cfg,
-        make_controller,
+        choice.make,
         per_object=args.per_object,
         specs=specs,
         matched=matched,
@@ -152,13 +124,14 @@ def run(args) -> dict:
         max_worlds=args.max_worlds,
         cache_dir=args.object_cache,
         progress=not args.no_progress,
+        scene_config=choice.scene_config(),
         resume_dir=args.resume_dir,
         resume_key=json.dumps(who, sort_keys=True, default=str),
         backend=args.backend,
         threads=args.threads,
     )
     protocol = dict(
-        hand=hand.name,
+        hand=choice.spec.name,
         **who,
         seed=args.seed,
         per_object=args.per_object,

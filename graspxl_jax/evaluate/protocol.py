@@ -24,11 +24,11 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm import tqdm
 
+from graspxl_jax.control import Controller
 from graspxl_jax.env import WorldBatch, make_batched_env, make_objective
 from graspxl_jax.env.objectives import Objective, world_points
 from graspxl_jax.errors import MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
-from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.evaluate.objectives import ObjectiveSpec, sample_objectives, to_entries, trial_keys
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, prepare

@@ -10,7 +10,6 @@ paper's numbers and what ran where. Until it is written, finished evaluation bat
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -212,32 +211,36 @@ def evaluate_row(
       ``overall``, ``objects``, ``objectives``, ``trials``, ...), the protocol with the row's
       given components and drawn frictions added.
     """
+    from graspxl_jax import control
     from graspxl_jax.errors import MeshError
-    from graspxl_jax.evaluate.__main__ import _controller_setup
     from graspxl_jax.evaluate.protocol import evaluate
-    from graspxl_jax.scene.build import SceneConfig
     from graspxl_jax.train.config import apply_overrides
 
-    args = argparse.Namespace(
-        baseline=row.baseline, hand=row.hand, policy=None if policy is None else str(policy)
-    )
-    hand, cfg, make_controller, who = _controller_setup(args)
-    apply_overrides(cfg, row.eval_overrides)
+    if row.baseline:
+        choice = control.build(row.baseline, row.hand)
+    elif policy is None:
+        raise ExperimentError(f"{row.name}: no policy to evaluate (no baseline, no run)")
+    else:
+        choice = control.build("policy", row.hand, policy)
+    cfg = apply_overrides(choice.env_config(), row.eval_overrides)
+    who = choice.describe()
     objects, dropped = prepare_set(row.objects, cache_dir=cache_dir, jobs=jobs, data_root=data_root)
     if not objects:
         raise MeshError(f"no usable objects in set {row.objects.name} ({len(dropped)} dropped)")
-    scene_config, frictions = SceneConfig(), None
+    # The policy's own physics; a friction spread overrides its object friction explicitly
+    # (each object its own draw around it).
+    scene_config, frictions = choice.scene_config(), None
     if row.friction_spread > 0:
         objects, frictions = jitter_friction(
             objects, row.friction_spread, row.seed, scene_config.object_friction
         )
-        scene_config = dataclasses.replace(scene_config, object_friction=None)
+        scene_config = choice.scene_config(object_friction=None)
     k = per_object or row.per_object
     result = evaluate(
-        hand,
+        choice.spec,
         objects,
         cfg,
-        make_controller,
+        choice.make,
         per_object=k,
         seed=row.seed,
         max_worlds=max_worlds,
@@ -249,7 +252,7 @@ def evaluate_row(
         resume_key=json.dumps(dict(row=row.to_dict(), **who), sort_keys=True, default=str),
     )
     protocol = dict(
-        hand=hand.name,
+        hand=choice.spec.name,
         **who,
         seed=row.seed,
         per_object=k,

@@ -147,12 +147,11 @@ def run(args) -> dict:
     """Generate as the CLI's arguments say; returns the summary."""
     import jax
 
+    from graspxl_jax import control
     from graspxl_jax.evaluate.data import resolve_sources
     from graspxl_jax.generate.plan import Plan
     from graspxl_jax.generate.run import Job, generate, print_summary
-    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.physics import resolve_backend
-    from graspxl_jax.rollout.controllers import choose_controller
     from graspxl_jax.train.config import apply_overrides
 
     _check(args)
@@ -160,8 +159,8 @@ def run(args) -> dict:
     if not jax.config.jax_compilation_cache_dir:  # reruns and other hosts reuse compiles
         cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
         jax.config.update("jax_compilation_cache_dir", str(cache))
-    choice = choose_controller(args.hand, args.policy)
-    hand = resolve_hand(choice.hand)
+    choice = control.build("policy", args.hand, args.policy)  # "pd": the PD baseline
+    hand = choice.spec
     cfg = choice.env_config()
     apply_overrides(cfg, args.set)
     resolved = resolve_sources(args.objects, args.data_root)

@@ -52,8 +52,8 @@ def rollout_bench(
     import numpy as np
 
     from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
+    from graspxl_jax.control import pd_controller, pd_env_config
     from graspxl_jax.env import default_config, make_batched_env
-    from graspxl_jax.evaluate.baseline import pd_controller, pd_env_config
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
     from graspxl_jax.generate.program import Program, padded_worlds, world_mesh

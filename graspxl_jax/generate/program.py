@@ -22,10 +22,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from graspxl_jax.control import Controller
 from graspxl_jax.env import WorldBatch
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError
-from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.evaluate.metrics import STEP_KEYS
 from graspxl_jax.generate.canonical import leaf_axes
 from graspxl_jax.generate.shards import FRAME_FIELDS

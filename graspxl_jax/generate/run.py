@@ -37,7 +37,7 @@ from graspxl_jax.generate.producer import Producer
 from graspxl_jax.generate.program import Programs, padded_worlds, world_mesh
 from graspxl_jax.hands import HandSpec
 from graspxl_jax.objects import ObjectConfig, run_prepare
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import build_scene
 
 PAUSE_ENV = "GRASPXL_GENERATE_PAUSE_AFTER_SHARD"
 """Seconds to sleep after each shard write (tests use it to SIGKILL between shards)."""
@@ -51,7 +51,7 @@ class Job:
       plan: the layout (sources, K, shard size, shards per batch).
       hand: the hand; pieces: P object piece slots of the scene.
       cfg: the env config (grasp/hold/lift steps, ...).
-      controller: a `graspxl_jax.rollout.ControllerChoice` (policy or PD baseline).
+      controller: a `graspxl_jax.control.ControllerChoice` (policy or PD baseline).
       seed: objective seed.
       out: the dataset folder.
       backend: the physics, ``"mjx"`` or ``"native"`` (resolved; part of the dataset's
@@ -229,7 +229,8 @@ def generate(
     stats = dict(shards_written=0, sequences_written=0, batches=0, device_seconds=0.0)
     mesh = world_mesh()
     if mine:
-        scene = build_scene(job.hand, job.hand.build(), SceneConfig(n_pieces=job.pieces))
+        scene_config = job.controller.scene_config(n_pieces=job.pieces)  # a policy's physics
+        scene = build_scene(job.hand, job.hand.build(), scene_config)
         n_worlds = padded_worlds(plan.batch_size, mesh.size)
         sampler = make_sampler(job.cfg, hand_extent(scene))
         programs = Programs(job.controller.make, job.n_steps, mesh)

@@ -6,12 +6,6 @@
     result = generate(check_inputs(object_name="mug-0000", num=2), "rollout_out")
 """
 
-from graspxl_jax.rollout.controllers import (
-    POLICIES_DIR,
-    ControllerChoice,
-    choose_controller,
-    shipped_policy_dir,
-)
 from graspxl_jax.rollout.export import export_graspxl, export_meshes, graspxl_sequence, mano_pose
 from graspxl_jax.rollout.generate import (
     Inputs,
@@ -35,8 +29,6 @@ from graspxl_jax.rollout.simulate import Simulator, frame_of, make_simulator
 from graspxl_jax.rollout.video import render_motion, write_gif, write_mp4
 
 __all__ = [
-    "POLICIES_DIR",
-    "ControllerChoice",
     "Inputs",
     "RolloutResult",
     "Simulator",
@@ -44,7 +36,6 @@ __all__ = [
     "build",
     "build_motion",
     "check_inputs",
-    "choose_controller",
     "export_graspxl",
     "export_meshes",
     "frame_of",
@@ -61,7 +52,6 @@ __all__ = [
     "resolve_source",
     "rollout_objectives",
     "save_motion",
-    "shipped_policy_dir",
     "simulator_for",
     "write_gif",
     "write_mp4",

@@ -17,6 +17,8 @@ import jax
 import numpy as np
 from ml_collections import config_dict
 
+from graspxl_jax import control
+from graspxl_jax.control import ControllerChoice
 from graspxl_jax.env import WorldBatch, make_batched_env
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
@@ -24,11 +26,10 @@ from graspxl_jax.hands import HandSpec
 from graspxl_jax.objects import ObjectAsset, parse_selector, prepare
 from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
 from graspxl_jax.rollout import export, video
-from graspxl_jax.rollout.controllers import ControllerChoice, choose_controller
 from graspxl_jax.rollout.motion import build_motion, metrics_summary, save_motion
 from graspxl_jax.rollout.objectives import UserObjective, rollout_objectives
 from graspxl_jax.rollout.simulate import Simulator, make_simulator
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import build_scene
 
 DEFAULT_OBJECT = "procedural:mug-0000"
 DEFAULT_OUT = "rollout_out"
@@ -112,17 +113,14 @@ def check_inputs(
     Raises:
       GraspXLError: (a subclass for) the first bad input.
     """
-    from graspxl_jax.hands import resolve_hand
     from graspxl_jax.physics import resolve_backend
     from graspxl_jax.train.config import apply_overrides
 
     backend = resolve_backend(backend)
     if threads is not None and threads < 1:
         raise GraspXLError(f"threads must be >= 1, got {threads}")
-    if hand is not None:
-        resolve_hand(hand)  # an unknown hand fails before a policy is read
-    choice = choose_controller(hand, policy)
-    spec = resolve_hand(choice.hand)
+    choice = control.build("policy", hand, policy)  # "pd": the PD baseline
+    spec = choice.spec
     if isinstance(heading, str) or isinstance(midpoint, str) or isinstance(rotation, str):
         user = UserObjective.from_strings(heading, rotation, midpoint)
     else:
@@ -174,7 +172,8 @@ def build(inputs: Inputs, cache_dir=None) -> tuple[ObjectAsset, Simulator]:
         asset = prepare(inputs.source, graspable=inputs.selector, cache_dir=cache_dir)
     except GraspXLError as e:
         raise MeshError(f"object {inputs.source}: {e}") from None
-    scene = build_scene(inputs.hand, inputs.hand.build(), SceneConfig(n_pieces=asset.n_pieces))
+    scene_config = inputs.choice.scene_config(n_pieces=asset.n_pieces)  # a policy's own physics
+    scene = build_scene(inputs.hand, inputs.hand.build(), scene_config)
     env = make_batched_env(
         scene, [asset], inputs.num, inputs.config, backend=inputs.backend, threads=inputs.threads
     )
@@ -210,13 +209,13 @@ def replay(simulator: Simulator, motion: dict) -> dict[str, np.ndarray]:
 def simulator_for(motion: dict, cache_dir=None) -> Simulator:
     """A simulator rebuilt from a saved motion's metadata (hand, object, selector, config, K,
     and the controller it recorded, whose actions `replay` ignores)."""
-    from graspxl_jax.hands import resolve_hand
-
     meta = motion["meta"]
-    policy = meta["controller"].get("policy", "pd")
+    choice = control.build(
+        meta["controller"]["controller"], meta["hand"], meta["controller"].get("policy")
+    )
     inputs = Inputs(
-        hand=resolve_hand(meta["hand"]),
-        choice=choose_controller(meta["hand"], policy),
+        hand=choice.spec,
+        choice=choice,
         source=meta["object"]["source"],
         selector=meta["object"]["selector"],
         user=UserObjective(),

@@ -22,9 +22,9 @@ import numpy as np
 from brax.envs.base import State
 from tqdm import tqdm
 
+from graspxl_jax.control import Controller
 from graspxl_jax.env import WorldBatch, compute_features, static_maps
 from graspxl_jax.env.objectives import Objective
-from graspxl_jax.evaluate.baseline import Controller
 from graspxl_jax.evaluate.metrics import RECORD_KEYS
 
 MAX_CHUNK = 30

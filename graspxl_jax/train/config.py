@@ -2,7 +2,8 @@
 
 Sections: ``ppo`` (keyword arguments of ``brax.training.agents.ppo.train``), ``network`` (the
 policy and value MLPs), ``curriculum`` (how the total steps split into phases and chunks),
-``env`` (the env's settings, less phase and weights), ``reward`` (weights per phase).
+``env`` (the env's settings, less phase and weights), ``reward`` (weights per phase), ``scene``
+(the physics of the scene: `SceneConfig` less ``n_pieces``, which the objects give).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from ml_collections import config_dict
 
 from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, set_phase
 from graspxl_jax.errors import CheckpointError, GraspXLError
+from graspxl_jax.scene.build import SceneConfig
 
 # Per-hand deviations from the common settings (dotted keys). Hands whose collision geometry
 # is mostly meshes step slower in MJX, so they get fewer parallel worlds per GPU.
@@ -88,11 +90,30 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     env["lift_steps"] = 50  # phase `free` trains the lift it is evaluated on
     cfg.env = config_dict.ConfigDict(env)
     cfg.reward = config_dict.ConfigDict({ph: dict(REWARD_SCALES[ph]) for ph in PHASES})
+    # Stored with the run, so evaluation and rollouts of its policy restore the physics it
+    # trained in (`scene_config`); a run made before this section: the defaults.
+    cfg.scene = config_dict.ConfigDict(scene_settings(SceneConfig()))
 
     name = hand.rsplit(":", 1)[-1].lower()
     apply_overrides(cfg, [f"{k}={v!r}" for k, v in HAND_OVERRIDES.get(name, {}).items()])
     cfg.lock()
     return cfg
+
+
+def scene_settings(scene: SceneConfig) -> dict:
+    """The fields of ``scene`` a run stores: all but ``n_pieces`` (the objects' piece count)."""
+    out = dataclasses.asdict(scene)
+    del out["n_pieces"]
+    return out
+
+
+def scene_config(cfg: config_dict.ConfigDict, n_pieces: int = SceneConfig.n_pieces) -> SceneConfig:
+    """The `SceneConfig` of ``cfg.scene``, with ``n_pieces`` P piece slots.
+
+    Raises:
+      SceneError: a setting `SceneConfig` rejects (e.g. an unknown cone).
+    """
+    return SceneConfig(n_pieces=n_pieces, **cfg.scene.to_dict())
 
 
 def _parse_value(text: str):

@@ -24,7 +24,7 @@ from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
 from graspxl_jax.physics import resolve_backend
 from graspxl_jax.provenance import machine_record
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import build_scene
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
 from graspxl_jax.train.config import (
@@ -33,6 +33,7 @@ from graspxl_jax.train.config import (
     env_config,
     evaluates,
     plan_chunks,
+    scene_config,
 )
 from graspxl_jax.train.log import RunLogger
 from graspxl_jax.train.wrappers import episode_length, wrap_for_training
@@ -279,7 +280,7 @@ def train(
 
     assets = [a for _, a in objects]
     n_pieces = max(len(a.pieces) for a in assets)
-    scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
+    scene = build_scene(spec, spec.build(), scene_config(cfg, n_pieces))
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
     start, chunk_s = time.monotonic(), []

@@ -1,0 +1,42 @@
+"""Controllers: the PD and guidance baselines, trained policies from disk, and `build`, which
+turns plain arguments into a `ControllerChoice` (hand, env config, scene config and, given an
+env, the batched ``controller(state) -> action``). See docs/evaluation.md.
+
+>>> choice = build("pd", hand="mano")        # doctest: +SKIP
+>>> controller = choice.make(env)            # doctest: +SKIP
+"""
+
+from graspxl_jax.control.baselines import (
+    Controller,
+    PDBaseline,
+    guidance_controller,
+    pd_controller,
+    pd_env_config,
+)
+from graspxl_jax.control.choice import (
+    KINDS,
+    LIFT_STEPS,
+    POLICIES_DIR,
+    ControllerChoice,
+    build,
+    shipped_policy_dir,
+)
+from graspxl_jax.control.policy import Policy, find_checkpoint, load_policy, policy_controller
+
+__all__ = [
+    "KINDS",
+    "LIFT_STEPS",
+    "POLICIES_DIR",
+    "Controller",
+    "ControllerChoice",
+    "PDBaseline",
+    "Policy",
+    "build",
+    "find_checkpoint",
+    "guidance_controller",
+    "load_policy",
+    "pd_controller",
+    "pd_env_config",
+    "policy_controller",
+    "shipped_policy_dir",
+]

@@ -51,7 +51,7 @@ def _checkpoint(path: pathlib.Path, manifest_overrides=(), observation_size=OBS)
 
 
 def _no_build(monkeypatch):
-    generate = importlib.import_module("graspxl_jax.rollout.generate")
+    generate = importlib.import_module("graspxl_jax.rollout.run")
     monkeypatch.setattr(generate, "build", lambda *a, **k: pytest.fail("reached the build"))
 
 

@@ -229,7 +229,7 @@ def test_mano_pose_composes_back_to_the_links(simulator):
     ],
 )
 def test_bad_arguments_fail_before_any_compile(argv, message, capsys, monkeypatch):
-    generate = importlib.import_module("graspxl_jax.rollout.generate")
+    generate = importlib.import_module("graspxl_jax.rollout.run")
 
     def no_build(*a, **k):
         raise AssertionError("reached the build")
@@ -254,7 +254,7 @@ def _fake_checkpoint(path, hand: str):
 
 
 def test_policy_for_another_hand_fails(tmp_path, capsys, monkeypatch):
-    generate = importlib.import_module("graspxl_jax.rollout.generate")
+    generate = importlib.import_module("graspxl_jax.rollout.run")
     monkeypatch.setattr(generate, "build", lambda *a, **k: pytest.fail("reached the build"))
     ckpt = _fake_checkpoint(tmp_path / "shadow_policy", "shadow")
     assert main(["--hand", "mano", "--policy", str(ckpt)]) == 2

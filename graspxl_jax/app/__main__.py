@@ -10,10 +10,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
-from graspxl_jax.physics.cli import add_backend_arguments
+from graspxl_jax.cli import (
+    add_backend_arguments,
+    add_object_cache_argument,
+    add_set_argument,
+    enable_compile_cache,
+    fail,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,8 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="app_out", metavar="DIR", help="where runs and exports go")
     p.add_argument("--num", type=int, default=1, metavar="K", help="objectives per run")
     p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
-    p.add_argument("--set", nargs="+", action="extend", default=[], metavar="KEY=VALUE")
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    add_set_argument(p, help=None)
+    add_object_cache_argument(p)
     add_backend_arguments(p)
     return p
 
@@ -43,7 +48,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Serve until interrupted; returns the exit status (2 when the first choices fail)."""
     from graspxl_jax.app import Choices, GraspApp
-    from graspxl_jax.rollout.__main__ import enable_compile_cache
 
     args = build_parser().parse_args(argv)
     enable_compile_cache()
@@ -60,10 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     app = GraspApp(choices, host=args.host, port=args.port, out_dir=args.out)
     if app.error:
-        print(f"error: {app.error}", file=sys.stderr)
+        status = fail(app.error)
         if app.prepared is None:
             app.close()
-            return 2
+            return status
     print(f"graspxl_jax app: {app.url}  (Ctrl-C to stop)")
     try:
         while True:

@@ -2,7 +2,7 @@
 
 The page never builds rollout inputs itself: `Choices.argv` writes the flags of
 ``python -m graspxl_jax.rollout``, and `Choices.inputs` parses them with that CLI's own parser
-(`graspxl_jax.rollout.__main__.build_parser`, `inputs_from_args`). What runs in the page is
+(`graspxl_jax.rollout.cli.build_parser`, `inputs_from_args`). What runs in the page is
 therefore exactly what the shown command line runs.
 """
 
@@ -136,7 +136,7 @@ class Choices:
         Raises:
           GraspXLError: the parser rejected a value (its message, not an exit).
         """
-        from graspxl_jax.rollout.__main__ import build_parser
+        from graspxl_jax.rollout.cli import build_parser
 
         err = io.StringIO()
         try:
@@ -152,6 +152,6 @@ class Choices:
         Raises:
           GraspXLError: (a subclass for) the first bad input.
         """
-        from graspxl_jax.rollout.__main__ import inputs_from_args
+        from graspxl_jax.rollout.cli import inputs_from_args
 
         return inputs_from_args(self.parse())

@@ -155,11 +155,11 @@ def body_meshes(model, geoms: list[int]) -> dict[int, trimesh.Trimesh]:
     Args:
       model: a native model; geoms: geom ids (e.g. `graspxl_jax.rollout.export.hand_geoms`).
     """
-    from graspxl_jax.rollout.export import _geom_mesh
+    from graspxl_jax.rollout.export import geom_mesh
 
     parts: dict[int, list[trimesh.Trimesh]] = {}
     for g in geoms:
-        mesh = _geom_mesh(model, g)
+        mesh = geom_mesh(model, g)
         if mesh is None:
             continue
         tf = np.eye(4)

@@ -10,7 +10,6 @@ import contextlib
 import fcntl
 import json
 import os
-import sys
 import time
 import types
 import typing
@@ -21,11 +20,11 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from graspxl_jax.cli import add_backend_arguments, fail
 from graspxl_jax.env import default_config, make_batched_env
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.objects.asset import ObjectAsset
-from graspxl_jax.physics.cli import add_backend_arguments
 from graspxl_jax.provenance import machine_record
 from graspxl_jax.scene.build import SceneConfig, build_scene
 
@@ -325,8 +324,7 @@ def main(argv=None) -> int:
     try:
         scene_config(args.pieces, args.scene)
     except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     for b in args.batch:
         row = run(
             args.hand,

@@ -17,8 +17,15 @@ import os
 import pathlib
 import sys
 
+from graspxl_jax.cli import (
+    add_backend_arguments,
+    add_data_root_argument,
+    add_object_cache_argument,
+    add_progress_argument,
+    add_set_argument,
+    exit_status,
+)
 from graspxl_jax.errors import GraspXLError, HandError
-from graspxl_jax.physics.cli import add_backend_arguments
 
 LIFT_STEPS = 50
 PAPER = (  # FACTS.md, MANO: success %, midpoint cm, heading rad, rotation rad
@@ -44,20 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
     p.add_argument("--json", metavar="OUT", help="write the results here")
     p.add_argument("--hand", help="hand (the baseline's; a policy's must match)")
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        default=[],
-        metavar="KEY=VALUE",
-        help="env config overrides, e.g. grasp_steps=50",
-    )
-    p.add_argument(
-        "--data-root",
-        default=os.environ.get("GRASPXL_DATA"),
-        help="where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
-    )
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    add_set_argument(p)
+    add_data_root_argument(p)
+    add_object_cache_argument(p)
     p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
     p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per env batch")
     p.add_argument(
@@ -66,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep each finished batch here; the same command run again skips them",
     )
     add_backend_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_argument(p)
     return p
 
 
@@ -159,12 +155,7 @@ def run(args) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status (2 on a GraspXLError)."""
     args = build_parser().parse_args(argv)
-    try:
-        run(args)
-    except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return exit_status(lambda: run(args))
 
 
 if __name__ == "__main__":

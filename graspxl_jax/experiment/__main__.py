@@ -13,6 +13,13 @@ import os
 import pathlib
 import sys
 
+from graspxl_jax.cli import (
+    add_data_root_argument,
+    add_object_cache_argument,
+    add_progress_argument,
+    enable_compile_cache,
+    fail,
+)
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.experiment.config import DEFAULT_CONFIGS, DEFAULT_ROOT
 
@@ -32,15 +39,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--root", default=str(DEFAULT_ROOT), help="holds runs/ and results/")
     p.add_argument("--configs", default=str(DEFAULT_CONFIGS), help="the row configs folder")
     p.add_argument("--out", help="table: write here instead of stdout")
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    add_object_cache_argument(p)
     p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
-    p.add_argument(
-        "--data-root",
-        default=os.environ.get("GRASPXL_DATA"),
-        help="where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
-    )
+    add_data_root_argument(p)
     p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per eval batch")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress_argument(p, help="no progress bars")
     return p
 
 
@@ -80,11 +83,7 @@ def main(argv: list[str] | None = None) -> int:
                 if row.training:
                     print(f"  shares its run with: {', '.join(catalogue.sharing(row.training))}")
             return 0
-        import jax
-
-        if not jax.config.jax_compilation_cache_dir:  # chunks, resumes and rows reuse compiles
-            cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
-            jax.config.update("jax_compilation_cache_dir", str(cache))
+        enable_compile_cache()  # chunks, resumes and rows reuse compiles
         from graspxl_jax.experiment.run import run_experiment
 
         for row in rows:
@@ -104,8 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                 progress=not args.no_progress,
             )
     except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     return 0
 
 

@@ -18,8 +18,17 @@ import os
 import pathlib
 import sys
 
+from graspxl_jax.cli import (
+    add_backend_arguments,
+    add_data_root_argument,
+    add_object_cache_argument,
+    add_progress_argument,
+    add_set_argument,
+    enable_compile_cache,
+    exit_status,
+    fail,
+)
 from graspxl_jax.errors import GraspXLError
-from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -60,14 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="P",
         help="object piece slots of the scene (objects with more fail)",
     )
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        default=[],
-        metavar="KEY=VALUE",
-        help="env config overrides, e.g. grasp_steps=50",
-    )
+    add_set_argument(p)
     p.add_argument(
         "--ray",
         nargs="?",
@@ -78,17 +80,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--jobs", type=int, default=1, help="local processes (or local Ray CPUs) preparing objects"
     )
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
-    p.add_argument(
-        "--data-root",
-        default=os.environ.get("GRASPXL_DATA"),
-        help="where the lists' shared data lives (default $GRASPXL_DATA)",
-    )
+    add_object_cache_argument(p)
+    add_data_root_argument(p, help="where the lists' shared data lives (default $GRASPXL_DATA)")
     p.add_argument("--coordinator", metavar="HOST:PORT", help="jax.distributed coordinator")
     p.add_argument("--num-processes", type=int, help="processes (hosts) in all")
     p.add_argument("--process-id", type=int, help="this process's number")
     add_backend_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_argument(p)
     return p
 
 
@@ -145,7 +143,6 @@ def unique_sources(sources: list[str]) -> list[str]:
 
 def run(args) -> dict:
     """Generate as the CLI's arguments say; returns the summary."""
-    import jax
 
     from graspxl_jax import control
     from graspxl_jax.evaluate.data import resolve_sources
@@ -156,9 +153,7 @@ def run(args) -> dict:
 
     _check(args)
     process, n_processes, barrier = _distributed(args)
-    if not jax.config.jax_compilation_cache_dir:  # reruns and other hosts reuse compiles
-        cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
-        jax.config.update("jax_compilation_cache_dir", str(cache))
+    enable_compile_cache()  # reruns and other hosts reuse compiles
     choice = control.build("policy", args.hand, args.policy)  # "pd": the PD baseline
     hand = choice.spec
     cfg = choice.env_config()
@@ -208,8 +203,7 @@ def merge_main(argv: list[str]) -> int:
     args = p.parse_args(argv)
     path = pathlib.Path(args.out) / shards.DATASET
     if not path.is_file():
-        print(f"error: {path} does not exist (not a dataset folder)", file=sys.stderr)
-        return 2
+        return fail(f"{path} does not exist (not a dataset folder)")
     ident = json.loads(path.read_text())
     shards.remove_stale_tmp(args.out)
     print(json.dumps(shards.merge(args.out, ident["n_shards"], ident["sources"])))
@@ -226,12 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["merge"]:
         return merge_main(argv[1:])
     args = build_parser().parse_args(argv)
-    try:
-        run(args)
-    except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return exit_status(lambda: run(args))
 
 
 if __name__ == "__main__":

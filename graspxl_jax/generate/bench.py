@@ -24,8 +24,8 @@ import statistics
 import sys
 import time
 
+from graspxl_jax.cli import add_backend_arguments, enable_compile_cache, fail
 from graspxl_jax.errors import GraspXLError
-from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def rollout_bench(
@@ -182,11 +182,9 @@ def main(argv: list[str] | None = None) -> int:
         if len(steps) != 3 or min(steps) < 0 or sum(steps) < 1:
             raise ValueError
     except ValueError:
-        print(f"error: --steps must be grasp,hold,lift counts, got {args.steps!r}", file=sys.stderr)
-        return 2
+        return fail(f"--steps must be grasp,hold,lift counts, got {args.steps!r}")
     if min(args.batch) < 1 or args.objects < 1 or args.pieces < 1 or args.repeats < 1:
-        print("error: --batch, --objects, --pieces and --repeats must be >= 1", file=sys.stderr)
-        return 2
+        return fail("--batch, --objects, --pieces and --repeats must be >= 1")
     with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: keep stdout JSON
         import jax
         import mujoco.mjx  # noqa: F401
@@ -195,12 +193,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scene_config(args.pieces, args.scene)
     except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-
-    if not jax.config.jax_compilation_cache_dir:
-        cache = os.path.join(os.path.expanduser("~"), ".cache", "graspxl_jax", "jax")
-        jax.config.update("jax_compilation_cache_dir", cache)
+        return fail(e)
+    enable_compile_cache()
     dev = jax.local_devices()
     report = dict(
         benchmark="graspxl_jax.generate",
@@ -234,7 +228,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.prepare:
             report["prepare"] = prepare_bench(args.prepare, args.jobs)
     except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     print(json.dumps(report, indent=1))
     return 0

@@ -11,6 +11,7 @@ import sys
 
 import mujoco
 
+from graspxl_jax.cli import fail
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands.registry import HANDS, load_hand
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS
@@ -97,8 +98,7 @@ def main(argv: list[str] | None = None) -> int:
             for n in args.hands:
                 render_open_pose(n, out / f"{n}.png")
     except HandError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0

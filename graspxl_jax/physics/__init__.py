@@ -15,11 +15,13 @@ import jax
 
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.objects.asset import ObjectAsset
-from graspxl_jax.physics.cli import BACKEND_CHOICES as BACKENDS
 from graspxl_jax.physics.mjx_backend import MjxPhysics
 from graspxl_jax.physics.native import NativeData, NativePhysics, native_models, usable_cores
 from graspxl_jax.physics.readout import Readout, StaticMaps, static_maps
 from graspxl_jax.scene.build import Scene
+
+BACKENDS = ("auto", "native", "mjx")
+"""Physics backend names (auto: mjx when JAX sees a GPU, native MuJoCo otherwise)."""
 
 
 def resolve_backend(name: str) -> str:

@@ -7,7 +7,15 @@
 """
 
 from graspxl_jax.rollout.export import export_graspxl, export_meshes, graspxl_sequence, mano_pose
-from graspxl_jax.rollout.generate import (
+from graspxl_jax.rollout.motion import (
+    build_motion,
+    held_frames,
+    load_motion,
+    metrics_summary,
+    save_motion,
+)
+from graspxl_jax.rollout.objectives import UserObjective, parse_vector, rollout_objectives
+from graspxl_jax.rollout.run import (
     Inputs,
     RolloutResult,
     build,
@@ -17,14 +25,6 @@ from graspxl_jax.rollout.generate import (
     resolve_source,
     simulator_for,
 )
-from graspxl_jax.rollout.motion import (
-    build_motion,
-    held_frames,
-    load_motion,
-    metrics_summary,
-    save_motion,
-)
-from graspxl_jax.rollout.objectives import UserObjective, parse_vector, rollout_objectives
 from graspxl_jax.rollout.simulate import Simulator, frame_of, make_simulator
 from graspxl_jax.rollout.video import render_motion, write_gif, write_mp4
 

@@ -150,7 +150,7 @@ def object_mesh(asset: ObjectAsset) -> trimesh.Trimesh:
     return trimesh.util.concatenate(hulls)
 
 
-def _geom_mesh(model: mujoco.MjModel, g: int) -> trimesh.Trimesh | None:
+def geom_mesh(model: mujoco.MjModel, g: int) -> trimesh.Trimesh | None:
     """One geom as a triangle mesh in its own frame (None for planes and height fields)."""
     t, size = int(model.geom_type[g]), np.asarray(model.geom_size[g], np.float64)
     gt = mujoco.mjtGeom
@@ -193,7 +193,7 @@ def hand_meshes(model: mujoco.MjModel, qpos: np.ndarray) -> list[trimesh.Trimesh
     Args:
       model: a native model of the scene; qpos: ``(F, nq)``.
     """
-    geoms = [(g, _geom_mesh(model, g)) for g in hand_geoms(model)]
+    geoms = [(g, geom_mesh(model, g)) for g in hand_geoms(model)]
     geoms = [(g, m) for g, m in geoms if m is not None]
     d = mujoco.MjData(model)
     out = []

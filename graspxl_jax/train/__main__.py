@@ -12,11 +12,17 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
-import sys
 import time
 
+from graspxl_jax.cli import (
+    add_backend_arguments,
+    add_object_cache_argument,
+    add_progress_argument,
+    add_set_argument,
+    enable_compile_cache,
+    fail,
+)
 from graspxl_jax.errors import GraspXLError
-from graspxl_jax.physics.cli import add_backend_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,24 +31,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hand", help="registered hand name, or module:ATTR naming a HandSpec")
     p.add_argument("--objects", nargs="+", help="list files, procedural names or mesh paths")
     p.add_argument("--steps", type=int, help="total control steps (both phases)")
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        default=[],
-        metavar="KEY=VALUE",
-        help="config overrides, e.g. ppo.learning_rate=3e-4",
-    )
+    add_set_argument(p, help="config overrides, e.g. ppo.learning_rate=3e-4")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
     p.add_argument("--out", metavar="DIR", help="run directory of a new run")
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    add_object_cache_argument(p)
     p.add_argument(
         "--max-minutes",
         type=float,
         help="wall-time budget: stop between chunks (resumable) rather than run past it",
     )
     add_backend_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_argument(p)
     return p
 
 
@@ -74,11 +73,7 @@ def _config(args):
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status."""
     args = build_parser().parse_args(argv)
-    import jax
-
-    if not jax.config.jax_compilation_cache_dir:  # chunks and resumed runs reuse compiles
-        cache = pathlib.Path.home() / ".cache" / "graspxl_jax" / "jax"
-        jax.config.update("jax_compilation_cache_dir", str(cache))
+    enable_compile_cache()  # chunks and resumed runs reuse compiles
     from graspxl_jax.train.run import load_objects, train
 
     try:
@@ -101,8 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             threads=args.threads,
         )
     except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     print(
         f"{run_dir}: {manifest['steps_done']} / {manifest['total_steps']} steps, "
         f"{len(manifest['checkpoints'])} checkpoints"

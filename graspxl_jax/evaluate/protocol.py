@@ -274,7 +274,9 @@ def evaluate(
       progress: show a progress bar.
       given: components of the sampled objectives kept (see `build_objectives`).
       scene_config: scene settings (``n_pieces`` is set from the objects); None: the
-        defaults. ``SceneConfig(object_friction=None)`` takes each asset's own friction.
+        defaults. A policy's are its run's: pass ``ControllerChoice.scene_config()``
+        (`graspxl_jax.control`), where other physics can only be asked for by name.
+        ``object_friction=None`` takes each asset's own friction.
       resume_dir: keep each finished batch here (``batch-NNNN.npz``, written atomically) and
         reuse the ones an earlier call of the same evaluation left: same ``resume_key``, hand
         (`hand_id` included), objects, config, trials, seed and batch size
@@ -288,8 +290,8 @@ def evaluate(
     Returns:
       ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
       back with ``--objectives``), ``trials`` (per-trial final metrics), ``n_batches``,
-      ``resumed_batches`` (taken from ``resume_dir``), ``backend`` and ``seconds`` (this
-      call's).
+      ``resumed_batches`` (taken from ``resume_dir``), ``scene`` (the scene settings),
+      ``backend`` and ``seconds`` (this call's).
 
     Raises:
       MeshError: no objects; ObjectiveError: see `build_objectives`.
@@ -370,6 +372,7 @@ def evaluate(
         n_batches=len(batches),
         resumed_batches=resumed,
         episode_steps=n_steps,
+        scene=dataclasses.asdict(scene_config),
         backend=backend,
         seconds=round(time.perf_counter() - start, 2),
     )

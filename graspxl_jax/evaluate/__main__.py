@@ -12,14 +12,20 @@ and every trial. See docs/evaluation.md.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import pathlib
 import sys
 
+from graspxl_jax.cli import (
+    add_backend_arguments,
+    add_data_root_argument,
+    add_object_cache_argument,
+    add_progress_argument,
+    add_set_argument,
+    exit_status,
+)
 from graspxl_jax.errors import GraspXLError, HandError
-from graspxl_jax.physics.cli import add_backend_arguments
 
 LIFT_STEPS = 50
 PAPER = (  # FACTS.md, MANO: success %, midpoint cm, heading rad, rotation rad
@@ -45,20 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
     p.add_argument("--json", metavar="OUT", help="write the results here")
     p.add_argument("--hand", help="hand (the baseline's; a policy's must match)")
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        default=[],
-        metavar="KEY=VALUE",
-        help="env config overrides, e.g. grasp_steps=50",
-    )
-    p.add_argument(
-        "--data-root",
-        default=os.environ.get("GRASPXL_DATA"),
-        help="where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
-    )
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+    add_set_argument(p)
+    add_data_root_argument(p)
+    add_object_cache_argument(p)
     p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
     p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per env batch")
     p.add_argument(
@@ -67,52 +62,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep each finished batch here; the same command run again skips them",
     )
     add_backend_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_argument(p)
     return p
 
 
-def _controller_setup(args):
-    """``(hand spec, env config, make_controller, description)`` of the policy or baseline."""
-    import jax.numpy as jnp
+def controller_of(args):
+    """The `graspxl_jax.control.ControllerChoice` of ``--policy`` or ``--baseline`` and ``--hand``.
 
-    from graspxl_jax.env import default_config
-    from graspxl_jax.errors import CheckpointError
-    from graspxl_jax.evaluate.baseline import PDBaseline, pd_controller, pd_env_config
-    from graspxl_jax.evaluate.policy import load_policy, policy_controller
-    from graspxl_jax.train.run import resolve_hand
+    Raises:
+      HandError: a baseline without ``--hand``, or a policy of another hand.
+      CheckpointError: a policy directory that is not a policy.
+    """
+    from graspxl_jax import control
 
     if args.baseline:
         if not args.hand:
             raise HandError(f"--baseline {args.baseline} needs --hand")
-        cfg = default_config("free")
-        cfg.lift_steps = LIFT_STEPS
-        if args.baseline == "guidance":
-
-            def make(env):
-                return lambda state: jnp.zeros((state.obs.shape[0], env.action_size))
-
-            return resolve_hand(args.hand), cfg, make, dict(baseline="guidance")
-        pd_env_config(cfg)
-        baseline = PDBaseline()
-
-        def make(env):
-            return pd_controller(env.unwrapped.scene, env.unwrapped.config, baseline)
-
-        info = dict(baseline=dataclasses.asdict(baseline))
-        return resolve_hand(args.hand), cfg, make, info
-    policy = load_policy(args.policy, args.hand)
-    controller = policy_controller(policy)
-
-    def make(env):
-        if env.observation_size != policy.observation_size:
-            raise CheckpointError(
-                f"policy {policy.path} takes {policy.observation_size} observations; this env "
-                f"gives {env.observation_size} (a different hand or env version?)"
-            )
-        return controller
-
-    info = dict(policy=str(policy.path), steps_done=policy.manifest.get("steps_done"))
-    return resolve_hand(policy.hand), policy.env_config(LIFT_STEPS), make, info
+        return control.build(args.baseline, args.hand)
+    return control.build("policy", args.hand, args.policy)
 
 
 def run(args) -> dict:
@@ -126,8 +93,9 @@ def run(args) -> dict:
 
     if args.per_object < 0 or args.max_worlds < 1:
         raise GraspXLError("--per-object must be >= 0 and --max-worlds >= 1")
-    hand, cfg, make_controller, who = _controller_setup(args)
-    apply_overrides(cfg, args.set)
+    choice = controller_of(args)
+    cfg = apply_overrides(choice.env_config(LIFT_STEPS), args.set)
+    who = choice.describe()
     specs = read_objectives(args.objectives) if args.objectives else []
     sources = data.resolve_sources(args.objects, args.data_root)
     objects, dropped = data.prepare_objects(sources, args.object_cache, args.jobs)
@@ -141,10 +109,10 @@ def run(args) -> dict:
     }
     matched = match_objects(specs, aliases, skipped)
     result = evaluate(
-        hand,
+        choice.spec,
         objects,
         cfg,
-        make_controller,
+        choice.make,
         per_object=args.per_object,
         specs=specs,
         matched=matched,
@@ -152,13 +120,14 @@ def run(args) -> dict:
         max_worlds=args.max_worlds,
         cache_dir=args.object_cache,
         progress=not args.no_progress,
+        scene_config=choice.scene_config(),
         resume_dir=args.resume_dir,
         resume_key=json.dumps(who, sort_keys=True, default=str),
         backend=args.backend,
         threads=args.threads,
     )
     protocol = dict(
-        hand=hand.name,
+        hand=choice.spec.name,
         **who,
         seed=args.seed,
         per_object=args.per_object,
@@ -186,12 +155,7 @@ def run(args) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status (2 on a GraspXLError)."""
     args = build_parser().parse_args(argv)
-    try:
-        run(args)
-    except GraspXLError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return exit_status(lambda: run(args))
 
 
 if __name__ == "__main__":

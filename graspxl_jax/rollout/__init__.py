@@ -6,14 +6,16 @@
     result = generate(check_inputs(object_name="mug-0000", num=2), "rollout_out")
 """
 
-from graspxl_jax.rollout.controllers import (
-    POLICIES_DIR,
-    ControllerChoice,
-    choose_controller,
-    shipped_policy_dir,
-)
 from graspxl_jax.rollout.export import export_graspxl, export_meshes, graspxl_sequence, mano_pose
-from graspxl_jax.rollout.generate import (
+from graspxl_jax.rollout.motion import (
+    build_motion,
+    held_frames,
+    load_motion,
+    metrics_summary,
+    save_motion,
+)
+from graspxl_jax.rollout.objectives import UserObjective, parse_vector, rollout_objectives
+from graspxl_jax.rollout.run import (
     Inputs,
     RolloutResult,
     build,
@@ -23,20 +25,10 @@ from graspxl_jax.rollout.generate import (
     resolve_source,
     simulator_for,
 )
-from graspxl_jax.rollout.motion import (
-    build_motion,
-    held_frames,
-    load_motion,
-    metrics_summary,
-    save_motion,
-)
-from graspxl_jax.rollout.objectives import UserObjective, parse_vector, rollout_objectives
 from graspxl_jax.rollout.simulate import Simulator, frame_of, make_simulator
 from graspxl_jax.rollout.video import render_motion, write_gif, write_mp4
 
 __all__ = [
-    "POLICIES_DIR",
-    "ControllerChoice",
     "Inputs",
     "RolloutResult",
     "Simulator",
@@ -44,7 +36,6 @@ __all__ = [
     "build",
     "build_motion",
     "check_inputs",
-    "choose_controller",
     "export_graspxl",
     "export_meshes",
     "frame_of",
@@ -61,7 +52,6 @@ __all__ = [
     "resolve_source",
     "rollout_objectives",
     "save_motion",
-    "shipped_policy_dir",
     "simulator_for",
     "write_gif",
     "write_mp4",

@@ -2,8 +2,8 @@
 
 Data flows one way: ``hands`` / ``objects`` (CPU, MjSpec, trimesh, coacd) -> ``scene``
 (compiled once, per-world object fields) -> ``physics`` (native MuJoCo on CPU threads, or
-MJX) -> ``env`` (pure JAX) -> ``train`` (Brax PPO) -> checkpoints -> ``evaluate`` /
-``rollout`` / ``generate``.
+MJX) -> ``env`` (pure JAX) -> ``train`` (Brax PPO, checkpoints) and ``control`` (baselines,
+policy loading) -> ``evaluate`` / ``rollout`` / ``generate`` / ``experiment`` -> ``app``.
 """
 
 import os

@@ -202,7 +202,7 @@ def contact_probe(env, w: int, min_penetration: float = 0.003):
 
     from graspxl_jax import rotations as rot
     from graspxl_jax.env import static_maps
-    from graspxl_jax.env.grasp_env import euler_xyz
+    from graspxl_jax.env.poses import euler_xyz
     from graspxl_jax.hands import HAND_PREFIX
 
     batch, scene = env._batch, env.unwrapped.scene

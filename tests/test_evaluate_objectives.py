@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from graspxl_jax.env import Objective
-from graspxl_jax.env.grasp_env import closed_pose
+from graspxl_jax.env.poses import closed_pose
 from graspxl_jax.errors import CheckpointError, HandError, ObjectiveError
 from graspxl_jax.evaluate import data
 from graspxl_jax.evaluate.baseline import PDBaseline

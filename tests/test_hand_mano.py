@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.sparse
 
-from graspxl_jax.env.grasp_env import closed_pose, grasp_targets
+from graspxl_jax.env.poses import closed_pose, grasp_targets
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands.mano import (
     FINGERS,

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from graspxl_jax.env.grasp_env import grasp_targets, open_pose
+from graspxl_jax.env.poses import grasp_targets, open_pose
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands import HAND_PREFIX, WRIST_JOINTS, hand_names, hand_spec, load_hand
 from graspxl_jax.hands.__main__ import describe

@@ -132,14 +132,14 @@ def body_poses(model, qpos: np.ndarray, bodies: list[int]) -> np.ndarray:
 def start_qpos(scene, objective, k: int, distance: float) -> np.ndarray:
     """The scene qpos ``(nq,)`` of world ``k``'s start pose, as the env's reset puts it: the
     open hand with its wrist ``distance`` back along the heading
-    (`graspxl_jax.env.grasp_env.open_pose` and `wrist_pose`); the object is not placed.
+    (`graspxl_jax.env.poses.open_pose` and `wrist_pose`); the object is not placed.
 
     Args:
       scene: the `Scene`; objective: an `Objective` with leaves ``(K, ...)``.
     """
     import jax
 
-    from graspxl_jax.env.grasp_env import open_pose, wrist_pose
+    from graspxl_jax.env.poses import open_pose, wrist_pose
 
     qpos, _, mid_local = open_pose(scene)
     one = jax.tree.map(lambda x: np.asarray(x)[k], objective)

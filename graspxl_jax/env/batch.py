@@ -244,9 +244,11 @@ def make_batched_env(
         assignment = np.arange(n_worlds) % len(assets)
     batch = build_object_batch(scene, assets, assignment)
     config = config if config is not None else default_config()
-    objects = stack_object_data(batch, assets, config.impratio)
+    objects = stack_object_data(batch, assets, config.physics.impratio)
     obj0 = jax.tree.map(lambda x: x[0], objects)
-    n_substeps = max(1, round(config.ctrl_dt / batch.scene.mj_model.opt.timestep))
-    physics = make_physics(backend, batch.scene, assets, config.impratio, n_substeps, threads)
+    n_substeps = max(1, round(config.episode.ctrl_dt / batch.scene.mj_model.opt.timestep))
+    physics = make_physics(
+        backend, batch.scene, assets, config.physics.impratio, n_substeps, threads
+    )
     env = GraspEnv(batch.scene, obj0, config, physics)
     return WorldBatch(env, batch, objects)

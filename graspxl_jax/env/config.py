@@ -1,4 +1,5 @@
-"""The env's `ml_collections.ConfigDict` and the per-phase reward weights (from FACTS.md)."""
+"""The env's `ml_collections.ConfigDict` (grouped), the per-phase reward weights (from
+FACTS.md), the episode length, and the migration of stored configs of the flat layout."""
 
 from __future__ import annotations
 
@@ -51,7 +52,12 @@ REWARD_SCALES = {
 
 
 def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
-    """Env settings; override with dotted keys, e.g. ``cfg.reward.scales.midpoint = -5``.
+    """Env settings in groups; override with dotted keys, e.g. ``cfg.reward.scales.midpoint``.
+
+    Groups: ``episode`` (timing, start, termination), ``physics``, ``action`` (the residual's
+    scale and frame), ``guidance`` (wrist and finger), ``observation``, ``reward`` (weights per
+    term and the terms' caps), ``success``, ``objective`` (the sampling heuristics).
+    `migrate` reads a stored config of the flat layout (runs made before the groups).
 
     Args:
       phase: ``"fixed"`` (object immovable, goal-heavy weights) or ``"free"``.
@@ -60,61 +66,86 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
         raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
     cfg = config_dict.ConfigDict()
     cfg.phase = phase
-    cfg.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (5 ms)
-    # Friction-to-normal contact stiffness (MuJoCo `impratio`, set on the model the env steps,
-    # whatever the scene's): MuJoCo's soft friction lets a held object creep out of the grip.
-    cfg.impratio = IMPRATIO
-    cfg.grasp_steps = 100
-    cfg.hold_steps = 30
-    cfg.lift_steps = 0  # after hold, the target rises (phase `free` only; evaluation: 50)
-    cfg.lift_height = 0.2  # m, midpoint target rise over the lift steps
-    cfg.action_std_wrist = 0.005  # wrist PD-target offset per unit action, this step only (m, rad)
-    # Frame of the wrist slides' residual: "hand" (x along the palm normal, as the observation's
-    # vectors) or "world" (the slides' own axes; runs made before the ninth session).
-    cfg.wrist_action_frame = "hand"
-    cfg.action_std_finger = 0.015  # rad, finger PD-target change per unit action (accumulates)
-    cfg.guidance = True  # objective-driven wrist guidance (ablation: False)
-    cfg.guidance_pos_step = 0.05  # m, max guidance bias per control step (~1 m/s far away)
-    cfg.guidance_rot_step = 0.1  # rad
-    # Wrist target this far (m) past the guidance's along the palm normal, as the PD baseline's
-    # `press`: the midpoint settles that much deeper, the palm on the object's surface. MANO's
-    # guidance alone on the validation trials (one checkout): 46.7 % at 5 mm, 54.0 % at 15 mm
-    # (15 trials gained, 4 lost), 55.3 % at 25 mm with 9 unstable, 23.3 % at 40 mm.
-    cfg.guidance_press = 0.015
+
+    e = cfg.episode = config_dict.ConfigDict()
+    e.ctrl_dt = 0.01  # control step (s); physics step comes from the scene (5 ms)
+    e.grasp_steps = 100
+    e.hold_steps = 30
+    e.lift_steps = 0  # after hold, the target rises (phase `free` only; evaluation: 50)
+    e.lift_height = 0.2  # m, midpoint target rise over the lift steps
+    e.start_distance = 0.3  # m, wrist start from the target midpoint along -heading
+    e.displacement_limit = 0.32  # m, phase `free`: object moved further ends the episode
+
+    ph = cfg.physics = config_dict.ConfigDict()
+    # MuJoCo `impratio`, set on the model the env steps whatever the scene's: MuJoCo's soft
+    # friction lets a held object creep out of the grip (see `IMPRATIO`).
+    ph.impratio = IMPRATIO
+    ph.max_velocity = 100.0  # |qvel| beyond this counts as a physics blow-up
+
+    a = cfg.action = config_dict.ConfigDict()
+    a.wrist_std = 0.005  # wrist PD-target offset per unit action, this step only (m, rad)
+    a.finger_std = 0.015  # rad, finger PD-target change per unit action (accumulates)
+    # Frame of the wrist slides' residual: "hand" (x along the palm normal, as the
+    # observation's vectors) or "world" (the slides' own axes; older runs).
+    a.wrist_frame = "hand"
+
+    g = cfg.guidance = config_dict.ConfigDict()
+    g.wrist = True  # objective-driven wrist guidance (ablation: False)
+    g.pos_step = 0.05  # m, max guidance bias per control step (~1 m/s far away)
+    g.rot_step = 0.1  # rad
+    # Wrist target this far (m) past the guidance's along the palm normal, as the PD
+    # baseline's `press`: MANO's guidance alone lifts 54.0 % of the validation trials at 15 mm,
+    # 46.7 % at 5 mm (docs/evaluation.md).
+    g.press = 0.015
     # Finger guidance: once the midpoint is within `close_distance` of the target (or from
-    # `close_latest` of the grasp steps on), a reference pose moves `finger_guidance_step` per
-    # step toward a closed grasp (each flexion joint `closure` of its range from the near end);
-    # the finger PD targets are that reference plus the policy's accumulated residual. A policy
-    # acting 0 is then the PD baseline's grasp; off (False): the residual alone, as the paper.
-    cfg.finger_guidance = True
-    cfg.finger_guidance_step = 0.03  # rad per control step
-    cfg.closure = 0.8
-    cfg.close_distance = 0.03  # m
-    cfg.close_latest = 0.8  # fraction of grasp_steps
-    cfg.distance_features = True  # nearest-point vectors (ablation: False)
-    cfg.start_distance = 0.3  # m, wrist start from the target midpoint along -heading
-    cfg.force_cap = 5.0  # lambda: forces capped at lambda * object weight
-    cfg.fingertip_weight = 4.0  # distance-term weight of fingertip links (the original's x4)
-    cfg.distance_clip = 0.1  # m, distance terms saturate beyond this
-    cfg.displacement_limit = 0.32  # m, phase `free`: object moved further ends the episode
-    cfg.max_velocity = 100.0  # |qvel| beyond this counts as a physics blow-up
-    # The object-velocity and spin penalties saturate at these speeds (m/s, rad/s; 0: no cap).
-    # Uncapped, a thin object struck by the closing fingers spins at up to ~130 rad/s for a
-    # step: the spin term's episode sums then have a std of 98 (the contact term's: 25) and
-    # single steps of -169, which the value function cannot predict.
-    cfg.object_speed_cap = 0.0
-    cfg.object_spin_cap = 0.0
-    cfg.success_lift = 0.1  # m
-    cfg.success_midpoint = 0.1  # m
-    cfg.objective = config_dict.ConfigDict()
-    cfg.objective.max_width = 0.12  # m, graspable width across the hand (12 cm rule)
-    cfg.objective.candidates = 64  # objective samples tried per reset (first valid kept)
-    cfg.objective.toward_centroid = 0.01  # m, midpoint moved toward the graspable centroid
-    cfg.objective.min_clearance = 0.005  # m, open hand above the table at start and target
-    cfg.reward = config_dict.ConfigDict()
-    cfg.reward.scales = config_dict.ConfigDict(REWARD_SCALES[phase])
+    # `close_latest` of the grasp steps on), a reference pose moves `finger_step` per step
+    # toward a closed grasp (each flexion joint `closure` of its range from the near end); the
+    # finger PD targets are that reference plus the policy's accumulated residual, so a policy
+    # acting 0 is the PD baseline's grasp. Off (False): the residual alone, as the paper.
+    g.fingers = True
+    g.finger_step = 0.03  # rad per control step
+    g.closure = 0.8
+    g.close_distance = 0.03  # m
+    g.close_latest = 0.8  # fraction of grasp_steps
+
+    cfg.observation = config_dict.ConfigDict()
+    cfg.observation.distance_features = True  # nearest-point vectors (ablation: False)
+
+    r = cfg.reward = config_dict.ConfigDict()
+    r.scales = config_dict.ConfigDict(REWARD_SCALES[phase])
+    r.force_cap = 5.0  # lambda: forces capped at lambda * object weight
+    r.fingertip_weight = 4.0  # distance-term weight of fingertip links (the original's x4)
+    r.distance_clip = 0.1  # m, distance terms saturate beyond this
+    # The object-velocity and spin penalties saturate at these speeds (m/s, rad/s; 0: no cap):
+    # uncapped, a thin object struck by the closing fingers spins at up to ~130 rad/s for a
+    # step, and the spin term's episode sums have a std of 98 (the contact term's: 25).
+    r.object_speed_cap = 0.0
+    r.object_spin_cap = 0.0
+
+    cfg.success = config_dict.ConfigDict()
+    cfg.success.lift = 0.1  # m, the object's rise
+    cfg.success.midpoint = 0.1  # m, the midpoint's distance from its target
+
+    o = cfg.objective = config_dict.ConfigDict()
+    o.max_width = 0.12  # m, graspable width across the hand (12 cm rule)
+    o.candidates = 64  # objective samples tried per reset (first valid kept)
+    o.toward_centroid = 0.01  # m, midpoint moved toward the graspable centroid
+    o.min_clearance = 0.005  # m, open hand above the table at start and target
     cfg.lock()
     return cfg
+
+
+def episode_steps(cfg: config_dict.ConfigDict, with_lift: bool | None = None) -> int:
+    """Control steps of one episode: grasp + hold (+ lift).
+
+    Args:
+      cfg: env config.
+      with_lift: count the lift steps; None: in phase `free` only (the env lifts only there).
+    """
+    e = cfg.episode
+    if with_lift is None:
+        with_lift = cfg.phase == "free"
+    return int(e.grasp_steps + e.hold_steps + (e.lift_steps if with_lift else 0))
 
 
 def set_phase(cfg: config_dict.ConfigDict, phase: str) -> config_dict.ConfigDict:
@@ -125,3 +156,72 @@ def set_phase(cfg: config_dict.ConfigDict, phase: str) -> config_dict.ConfigDict
     out.reward.scales = new.reward.scales
     out.lock()
     return out
+
+
+# The flat layout's keys (runs and checkpoints made before the groups store it) and where each
+# lives now; ``objective`` and ``reward.scales`` kept their places.
+FLAT_KEYS = {
+    "ctrl_dt": "episode.ctrl_dt",
+    "grasp_steps": "episode.grasp_steps",
+    "hold_steps": "episode.hold_steps",
+    "lift_steps": "episode.lift_steps",
+    "lift_height": "episode.lift_height",
+    "start_distance": "episode.start_distance",
+    "displacement_limit": "episode.displacement_limit",
+    "impratio": "physics.impratio",
+    "max_velocity": "physics.max_velocity",
+    "action_std_wrist": "action.wrist_std",
+    "action_std_finger": "action.finger_std",
+    "wrist_action_frame": "action.wrist_frame",
+    "guidance": "guidance.wrist",
+    "guidance_pos_step": "guidance.pos_step",
+    "guidance_rot_step": "guidance.rot_step",
+    "guidance_press": "guidance.press",
+    "finger_guidance": "guidance.fingers",
+    "finger_guidance_step": "guidance.finger_step",
+    "closure": "guidance.closure",
+    "close_distance": "guidance.close_distance",
+    "close_latest": "guidance.close_latest",
+    "distance_features": "observation.distance_features",
+    "force_cap": "reward.force_cap",
+    "fingertip_weight": "reward.fingertip_weight",
+    "distance_clip": "reward.distance_clip",
+    "object_speed_cap": "reward.object_speed_cap",
+    "object_spin_cap": "reward.object_spin_cap",
+    "success_lift": "success.lift",
+    "success_midpoint": "success.midpoint",
+}
+
+
+def migrate(env: dict) -> dict:
+    """A stored env config (a plain dict) in the grouped layout of `default_config`.
+
+    Each key of the flat layout (`FLAT_KEYS`) moves to its group with its value; every other
+    key stays where it is, so a grouped config comes back equal and an unknown key stays for
+    the caller to report. ``guidance`` is the flat layout's bool where it is not a dict.
+    Keys missing from ``env`` stay missing (the caller fills in defaults).
+    """
+    out: dict = {}
+    for key, value in env.items():
+        flat = key in FLAT_KEYS and not (key == "guidance" and isinstance(value, dict))
+        if not flat:
+            if isinstance(value, dict) and isinstance(out.get(key), dict):
+                out[key] = {**value, **out[key]}
+            else:
+                out[key] = value
+            continue
+        group, leaf = FLAT_KEYS[key].split(".")
+        out.setdefault(group, {})
+        if not isinstance(out[group], dict):
+            raise ValueError(f"env config: {group!r} is both a value and a group")
+        out[group][leaf] = value
+    return out
+
+
+def renamed_key(key: str) -> str | None:
+    """The grouped name of a flat-layout key (``env.guidance_press`` -> ``env.guidance.press``),
+    keeping an ``env.`` prefix; None where ``key`` is not one."""
+    prefix, _, leaf = key.rpartition(".")
+    if prefix not in ("", "env") or leaf not in FLAT_KEYS:
+        return None
+    return f"{prefix}.{FLAT_KEYS[leaf]}" if prefix else FLAT_KEYS[leaf]

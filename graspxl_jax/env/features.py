@@ -16,7 +16,7 @@ from graspxl_jax.env.objectives import ObjectData, Objective
 from graspxl_jax.physics.readout import Readout, StaticMaps, static_maps
 from graspxl_jax.scene.index import SceneIndex
 
-__all__ = ["Features", "StaticMaps", "compute_features", "static_maps"]
+__all__ = ["Features", "StaticMaps", "compute_features", "static_maps", "zero_features"]
 
 
 class Features(NamedTuple):
@@ -48,6 +48,37 @@ class Features(NamedTuple):
     displacement: jax.Array  # () |object position - rest position|
     table_contact: jax.Array  # () 1 if the object touches the table
     unstable: jax.Array  # () 1 on NaN or runaway velocity
+
+
+def zero_features(n_links: int, n_joints: int, n_actuators: int) -> Features:
+    """A `Features` of zeros (the hand frame the identity) of the given sizes, e.g. to find
+    the observation's size."""
+    z, per_link, link_vectors = jnp.zeros, jnp.zeros(n_links), jnp.zeros((n_links, 3))
+    return Features(
+        finger_q=z(n_joints),
+        tracking_error=z(n_actuators),
+        wrist_vel=z(6),
+        object_pos=z(3),
+        object_quat=z(4),
+        object_vel=z(6),
+        link_pos=link_vectors,
+        hand_frame=jnp.eye(3),
+        midpoint=z(3),
+        contact_graspable=per_link,
+        contact_non_graspable=per_link,
+        force_graspable=per_link,
+        force_non_graspable=per_link,
+        to_graspable=link_vectors,
+        to_non_graspable=link_vectors,
+        heading_error=z(3),
+        heading_angle=z(()),
+        roll_error=z(()),
+        midpoint_error=z(3),
+        lift=z(()),
+        displacement=z(()),
+        table_contact=z(()),
+        unstable=z(()),
+    )
 
 
 def _sq_distances(a: jax.Array, p: jax.Array) -> jax.Array:

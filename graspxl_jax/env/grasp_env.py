@@ -14,139 +14,18 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import mujoco
 import numpy as np
 from brax.envs.base import Env, State
 
-from graspxl_jax import rotations as rot
+from graspxl_jax.env import guidance
 from graspxl_jax.env.config import default_config
-from graspxl_jax.env.features import Features, compute_features
+from graspxl_jax.env.features import Features, compute_features, zero_features
 from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
-from graspxl_jax.env.rewards import anatomy_cost, reward_terms
-from graspxl_jax.hands.spec import HAND_PREFIX
+from graspxl_jax.env.observation import observe
+from graspxl_jax.env.poses import grasp_targets, hand_extent, open_pose, wrist_pose
+from graspxl_jax.env.rewards import anatomy_cost, reward_terms, scale_terms, step_metrics
 from graspxl_jax.physics import MjxPhysics, Readout, static_maps
 from graspxl_jax.scene.build import Scene
-
-
-def euler_xyz(frame: jax.Array) -> jax.Array:
-    """Wrist hinge angles (x, then y, then z, intrinsic) of a rotation ``(3, 3)``: ``(3,)``."""
-    b = jnp.arcsin(jnp.clip(frame[0, 2], -1.0, 1.0))
-    a = jnp.arctan2(-frame[1, 2], frame[2, 2])
-    c = jnp.arctan2(-frame[0, 1], frame[0, 0])
-    return jnp.array([a, b, c])
-
-
-def open_pose(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Open-pose qpos ``(nq,)``, its actuator targets ``(nu,)`` and midpoint in the wrist frame."""
-    m = scene.mj_model
-    d = mujoco.MjData(m)
-    for joint, angle in scene.hand.open_pose:
-        d.qpos[m.jnt_qposadr[m.joint(HAND_PREFIX + joint).id]] = angle
-    mujoco.mj_forward(m, d)
-    mid = d.site_xpos[list(scene.index.midpoint_site_ids)].mean(0)
-    return d.qpos.copy(), d.actuator_length.copy(), mid  # wrist at the origin, identity
-
-
-def closed_pose(ctrlrange: np.ndarray, closure: float, tolerance: float = 0.2):
-    """The closed-pose targets of finger actuators from their control ranges.
-
-    Each actuator whose range is lopsided (a flexion-like joint) closes to ``closure`` of the
-    way from the range's near end (nearer 0) to its far end; a range symmetric about 0
-    (``|lo + hi| <= tolerance * (hi - lo)``: abduction, twist) does not move.
-
-    Args:
-      ctrlrange: ``(A, 2)`` low, high.
-      closure: fraction of the way from the near end to the far end, in [0, 1].
-      tolerance: how lopsided a range must be to close.
-
-    Returns:
-      ``(A,)`` closed targets and ``(A,)`` bool: which actuators close (the others hold).
-    """
-    lo, hi = np.asarray(ctrlrange, np.float64).T
-    moving = np.abs(lo + hi) > tolerance * (hi - lo)
-    far_is_hi = np.abs(hi) >= np.abs(lo)
-    near, far = np.where(far_is_hi, lo, hi), np.where(far_is_hi, hi, lo)
-    return near + closure * (far - near), moving
-
-
-def grasp_targets(
-    scene: Scene, closure: float, tolerance: float = 0.2
-) -> tuple[np.ndarray, np.ndarray]:
-    """The closed-pose targets of the scene's finger actuators: the hand's ``grasp_pose``
-    for the joints it names (joint actuators only), `closed_pose`'s range rule for the others.
-
-    Args:
-      scene: the scene (its hand and model).
-      closure, tolerance: as `closed_pose`.
-
-    Returns:
-      ``(A,)`` closed targets and ``(A,)`` bool (which actuators close), in the order of
-      ``scene.index.finger_actuator_ids``.
-    """
-    m = scene.mj_model
-    acts = np.asarray(scene.index.finger_actuator_ids)
-    closed, moving = closed_pose(m.actuator_ctrlrange[acts], closure, tolerance)
-    given = {HAND_PREFIX + joint: angle for joint, angle in scene.hand.grasp_pose}
-    for i, a in enumerate(acts):
-        if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:  # e.g. Shadow's tendons
-            continue
-        name = m.joint(int(m.actuator_trnid[a, 0])).name
-        if name in given:
-            lo, hi = m.actuator_ctrlrange[a]
-            closed[i], moving[i] = np.clip(given.pop(name), lo, hi), True
-    if given:
-        raise ValueError(
-            f"{scene.hand.name}: grasp_pose names joints no joint actuator drives: {sorted(given)}"
-        )
-    return closed, moving
-
-
-def hand_extent(scene: Scene) -> HandExtent:
-    """The open hand's colliding geoms as spheres relative to its midpoint (wrist frame =
-    hand frame at the open pose), for `objectives.table_clearance`.
-
-    Capsules give their two end spheres, spheres themselves, every other geom (box, mesh,
-    cylinder, ellipsoid) the 8 corners of its bounding box with radius 0. Rigid: geoms of the
-    palm (``hand.links[0]``) and of the bodies above it.
-    """
-    m = scene.mj_model
-    d = mujoco.MjData(m)
-    d.qpos[:], _, mid = open_pose(scene)
-    mujoco.mj_forward(m, d)
-    corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    carriers, b = set(), scene.index.link_body_ids[0]
-    while b > 0:
-        carriers.add(b)
-        b = int(m.body_parentid[b])
-    points, radii, rigid = [], [], []
-    for g in scene.index.hand_geom_ids:
-        size, rot_g = m.geom_size[g], d.geom_xmat[g].reshape(3, 3)
-        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            local, r = np.array([[0, 0, -size[1]], [0, 0, size[1]]]), [size[0]] * 2
-        elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
-            local, r = np.zeros((1, 3)), [size[0]]
-        else:
-            local, r = m.geom_aabb[g, :3] + corners * m.geom_aabb[g, 3:], [0.0] * 8
-        points.append(d.geom_xpos[g] + local @ rot_g.T - mid)
-        radii += r
-        rigid += [float(m.geom_bodyid[g] in carriers)] * len(r)
-    return HandExtent(
-        jnp.asarray(np.concatenate(points), jnp.float32),
-        jnp.asarray(radii, jnp.float32),
-        jnp.asarray(rigid, jnp.float32),
-        jnp.asarray(scene.config.table_top, jnp.float32),
-    )
-
-
-def wrist_pose(objective: Objective, mid_local, distance) -> jax.Array:
-    """The wrist joints ``(6,)`` (slides, hinges) that put the hand at the objective's heading
-    and roll with its midpoint ``distance`` back from the target along the heading.
-
-    ``mid_local``: the open pose's midpoint in the wrist frame ``(3,)`` (`open_pose`).
-    """
-    frame = rot.heading_roll_frame(objective.heading, objective.roll)
-    pos = objective.midpoint - distance * objective.heading - frame @ jnp.asarray(mid_local)
-    return jnp.concatenate([pos, euler_xyz(frame)])
 
 
 class GraspEnv(Env):
@@ -164,13 +43,13 @@ class GraspEnv(Env):
         self._scene = scene
         self._index = scene.index
         self._cfg = config if config is not None else default_config()
-        frame = self._cfg.wrist_action_frame
+        frame = self._cfg.action.wrist_frame
         if frame not in ("hand", "world"):
-            raise ValueError(f"wrist_action_frame must be 'hand' or 'world', got {frame!r}")
+            raise ValueError(f"action.wrist_frame must be 'hand' or 'world', got {frame!r}")
         m = scene.mj_model
-        self._n_substeps = max(1, round(self._cfg.ctrl_dt / m.opt.timestep))
+        self._n_substeps = max(1, round(self._cfg.episode.ctrl_dt / m.opt.timestep))
         if physics is None:
-            physics = MjxPhysics(scene, self._cfg.impratio, self._n_substeps)
+            physics = MjxPhysics(scene, self._cfg.physics.impratio, self._n_substeps)
         self._physics = physics
         self._world = physics.default_world
         self._object = obj
@@ -180,9 +59,8 @@ class GraspEnv(Env):
         self._wrist_act = np.asarray(idx.wrist_actuator_ids)
         self._finger_act = np.asarray(idx.finger_actuator_ids)
         self._finger_range = m.actuator_ctrlrange[self._finger_act].astype(np.float32)
-        closed, moving = grasp_targets(scene, self._cfg.closure)
-        self._finger_closed = closed.astype(np.float32)
-        self._finger_moving = moving.astype(np.float32)
+        closed, moving = grasp_targets(scene, self._cfg.guidance.closure)
+        self._finger_closed = closed.astype(np.float32), moving.astype(np.float32)  # (A,) each
         self._wrist_range = m.jnt_range[
             [int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in idx.wrist_qpos_adr]
         ].astype(np.float32)
@@ -191,7 +69,8 @@ class GraspEnv(Env):
         self._abduction = np.array([n.endswith("abd") for n in names], np.float32)
         self._anatomy = scene.hand.anatomy
         self._extent = hand_extent(scene)
-        dummy = self._observe(self._dummy_features(), jnp.zeros(()), jnp.zeros(()))
+        sizes = len(idx.link_body_ids), len(idx.finger_qpos_adr), int(m.nu)
+        dummy = self._observe(zero_features(*sizes), jnp.zeros(()), jnp.zeros(()))
         self._obs_size = int(dummy.shape[0])
 
     # -- contract -------------------------------------------------------------------------
@@ -240,7 +119,7 @@ class GraspEnv(Env):
         """Start an episode for a given objective: wrist 30 cm back along the heading, open
         pose, object at rest."""
         obj, idx = self._object, self._index
-        wrist = wrist_pose(objective, self._mid_local, self._cfg.start_distance)
+        wrist = wrist_pose(objective, self._mid_local, self._cfg.episode.start_distance)
         qpos = jnp.asarray(self._qpos0).at[np.asarray(idx.wrist_qpos_adr)].set(wrist)
         o = idx.object_qpos_adr
         qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)
@@ -271,45 +150,41 @@ class GraspEnv(Env):
         t = info["t"] + 1
 
         # Lift: the midpoint target rises after grasp + hold (phase `free`).
-        lift = self._lift(t)
-        lift_step = lift - self._lift(t - 1)
+        lift = guidance.lift(t, cfg)
+        lift_step = lift - guidance.lift(t - 1, cfg)
         up = jnp.array([0.0, 0.0, 1.0])
         goal = objective._replace(midpoint=objective.midpoint + up * lift)
 
-        # Fingers: the guidance's reference plus the accumulated residual (its excess over the
-        # range dropped, so that it never winds up).
+        # PD targets: the fingers' and the wrist's guidance plus the policy's residual.
         mid = r.midpoint_sites.mean(0)
-        ref, closing = self._finger_guidance(info, mid, goal, t)
-        fa = a[self._finger_act]
-        lo, hi = self._finger_range[:, 0], self._finger_range[:, 1]
-        residual = info["targets"][self._finger_act] - info["finger_ref"]
-        finger = jnp.clip(ref + residual + fa * cfg.action_std_finger, lo, hi)
-
-        # Wrist: current joints + guidance + this step's residual (not accumulated: a constant
-        # action offsets the settled midpoint by action x std; the original's scheme), its
-        # translation in the hand frame (`wrist_action_frame`) or the slides' own. Without
-        # guidance (ablation) the lift still raises the target, by its per-step increment.
+        fa, closing = self._finger_act, info["closing"]
+        ref, closing = guidance.finger_guidance(
+            cfg, info["finger_ref"], closing, mid, goal.midpoint, t, *self._finger_closed
+        )
+        prev = info["finger_ref"], info["targets"][fa]
+        finger = guidance.finger_targets(cfg, ref, *prev, a[fa], self._finger_range)
         wrist_q = r.qpos[np.asarray(idx.wrist_qpos_adr)]
-        residual = a[self._wrist_act] * cfg.action_std_wrist
-        if cfg.wrist_action_frame == "hand":  # the frame of the observation's vectors
-            residual = residual.at[:3].set(r.wrist_mat @ residual[:3])
-        wrist = wrist_q + residual
-        if cfg.guidance:
-            palm_normal = r.wrist_mat[:, 0]  # the hand frame's x
-            wrist = wrist + self._guidance(r, mid, goal)
-            wrist = wrist.at[:3].add(cfg.guidance_press * palm_normal)
-        else:
-            wrist = wrist.at[2].add(lift_step)
-        wrist = jnp.clip(wrist, self._wrist_range[:, 0], self._wrist_range[:, 1])
-        ctrl = r.ctrl.at[self._finger_act].set(finger).at[self._wrist_act].set(wrist)
+        wrist = guidance.wrist_targets(
+            cfg,
+            wrist_q,
+            r.wrist_mat,
+            r.hinge_axes,
+            a[self._wrist_act],
+            mid,
+            goal,
+            lift_step,
+            self._wrist_range,
+        )
+        ctrl = r.ctrl.at[fa].set(finger).at[self._wrist_act].set(wrist)
 
         data = self._physics.step(self._world, data, ctrl, hold=cfg.phase == "fixed")
         f = self._features(self._physics.readout(data), goal)
-        reward, terms = self._reward(f, up * lift_step / cfg.ctrl_dt)
+        reward, terms = self._reward(f, up * lift_step / cfg.episode.ctrl_dt)
         unstable = f.unstable > 0
-        displaced = (cfg.phase == "free") & (f.displacement > cfg.displacement_limit)
+        displaced = (cfg.phase == "free") & (f.displacement > cfg.episode.displacement_limit)
         done = (unstable | displaced).astype(jnp.float32)
-        progress = lift / cfg.lift_height if cfg.lift_height > 0 else jnp.zeros(())
+        height = cfg.episode.lift_height
+        progress = lift / height if height > 0 else jnp.zeros(())
         obs = jnp.where(unstable, 0.0, self._observe(f, progress, closing))
         reward = jnp.where(unstable, 0.0, reward)
         metrics = self._metrics(f, terms)
@@ -318,155 +193,19 @@ class GraspEnv(Env):
             pipeline_state=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info
         )
 
-    # -- pieces ---------------------------------------------------------------------------
-    def _lift(self, t: jax.Array) -> jax.Array:
-        """The midpoint target's rise (m) at step ``t``: 0 until grasp + hold, then linear.
-        Zero in phase `fixed` (the object cannot rise)."""
-        cfg = self._cfg
-        if cfg.lift_steps <= 0 or cfg.phase == "fixed":
-            return jnp.zeros(())
-        t0 = cfg.grasp_steps + cfg.hold_steps
-        return cfg.lift_height * jnp.clip((t - t0) / cfg.lift_steps, 0.0, 1.0)
-
-    def _finger_guidance(
-        self, info: dict, mid: jax.Array, goal: Objective, t: jax.Array
-    ) -> tuple[jax.Array, jax.Array]:
-        """The finger reference ``(A,)`` and the closing flag ``()`` after this step.
-
-        Closing starts (and stays on) once the midpoint ``mid`` ``(3,)`` is within
-        ``close_distance`` of the goal's, or from ``close_latest`` of the grasp steps on; the
-        reference then moves at most ``finger_guidance_step`` per step toward the closed pose.
-        Off (``finger_guidance`` False): the reference stays at the open pose.
-        """
-        cfg = self._cfg
-        if not cfg.finger_guidance:
-            return info["finger_ref"], info["closing"]
-        near = jnp.linalg.norm(goal.midpoint - mid) < cfg.close_distance
-        late = t >= cfg.close_latest * cfg.grasp_steps
-        closing = jnp.maximum(info["closing"], (near | late).astype(jnp.float32))
-        ref = info["finger_ref"]
-        step = cfg.finger_guidance_step * closing * self._finger_moving
-        return ref + jnp.clip(self._finger_closed - ref, -step, step), closing
-
-    def _guidance(self, r: Readout, mid: jax.Array, goal: Objective) -> jax.Array:
-        """Wrist PD-target bias toward the objective: ``(6,)`` (slides, hinges).
-
-        Translation: target minus the current midpoint ``mid`` ``(3,)`` (the slides are
-        world-aligned). Rotation: the rotation vector from the current to the target hand
-        frame, mapped to the hinge chain through its world axes (damped least squares), each
-        part step-limited.
-        """
-        cfg = self._cfg
-        dpos = goal.midpoint - mid
-        dpos = dpos * jnp.minimum(1.0, cfg.guidance_pos_step / (jnp.linalg.norm(dpos) + 1e-9))
-        frame = r.wrist_mat
-        target = rot.heading_roll_frame(goal.heading, goal.roll)
-        err = rot.mat_to_rotvec(target @ frame.T)  # world frame
-        axes = r.hinge_axes.T  # (3, 3) columns
-        dq = jnp.linalg.solve(axes.T @ axes + 1e-3 * jnp.eye(3), axes.T @ err)
-        dq = dq * jnp.minimum(1.0, cfg.guidance_rot_step / (jnp.linalg.norm(dq) + 1e-9))
-        return jnp.concatenate([dpos, dq])
-
+    # -- pieces (thin: the logic is in the pure functions) --------------------------------
     def _features(self, r: Readout, objective: Objective) -> Features:
-        return compute_features(
-            r,
-            self._index,
-            self._maps,
-            self._object,
-            objective,
-            self._cfg.max_velocity,
-        )
+        max_vel = self._cfg.physics.max_velocity
+        return compute_features(r, self._index, self._maps, self._object, objective, max_vel)
 
     def _reward(self, f: Features, goal_vel: jax.Array) -> tuple[jax.Array, dict[str, jax.Array]]:
         anatomy = anatomy_cost(f.finger_q, self._twist, self._abduction) if self._anatomy else 0.0
-        terms = reward_terms(
-            f,
-            self._object.mass,
-            jnp.asarray(self._maps.fingertip_link),
-            self._cfg,
-            jnp.asarray(anatomy),
-            goal_vel,
-        )
-        scales = self._cfg.reward.scales
-        scaled = {k: v * scales[k] for k, v in terms.items()}
-        return sum(scaled.values()), scaled
+        mass, tips = self._object.mass, jnp.asarray(self._maps.fingertip_link)
+        terms = reward_terms(f, mass, tips, self._cfg, jnp.asarray(anatomy), goal_vel)
+        return scale_terms(terms, self._cfg.reward.scales)
 
     def _observe(self, f: Features, lift_progress: jax.Array, closing: jax.Array) -> jax.Array:
-        """Observation vector (hand frame for vectors); the closing flag only with finger
-        guidance (the layout of runs made without it)."""
-        r = f.hand_frame.T  # world -> hand frame
-        weight = self._object.mass * 9.81
-        dist_on = 1.0 if self._cfg.distance_features else 0.0
-        parts = [
-            f.finger_q,  # J
-            f.tracking_error,  # U
-            f.wrist_vel,  # 6
-            (r @ f.object_vel[:3]),  # 3
-            (r @ f.object_vel[3:]),  # 3
-            f.contact_graspable,  # L
-            f.contact_non_graspable,  # L
-            jnp.tanh(f.force_graspable / (weight + 1e-6)),  # L
-            jnp.tanh(f.force_non_graspable / (weight + 1e-6)),  # L
-            r @ f.heading_error,  # 3
-            jnp.array([jnp.sin(f.roll_error), jnp.cos(f.roll_error)]),  # 2
-            r @ f.midpoint_error,  # 3
-            dist_on * (f.to_graspable @ r.T).ravel(),  # 3 * L
-            dist_on * (f.to_non_graspable @ r.T).ravel(),  # 3 * L
-            jnp.atleast_1d(lift_progress),  # 1
-        ]
-        if self._cfg.finger_guidance:
-            parts.append(jnp.atleast_1d(closing))  # 1
-        return jnp.concatenate(parts)
+        return observe(self._cfg, f, self._object.mass, lift_progress, closing)
 
     def _metrics(self, f: Features, terms: dict[str, jax.Array]) -> dict[str, jax.Array]:
-        cfg = self._cfg
-        contacts = f.contact_graspable.sum() + f.contact_non_graspable.sum()
-        held = contacts > 0
-        success = (
-            (f.lift > cfg.success_lift)
-            & (jnp.linalg.norm(f.midpoint_error) < cfg.success_midpoint)
-            & held
-        )
-        out = {f"reward/{k}": v for k, v in terms.items()}
-        out.update(
-            success=success.astype(jnp.float32),
-            midpoint_error_cm=100.0 * jnp.linalg.norm(f.midpoint_error),
-            heading_error_rad=f.heading_angle,
-            heading_chord=jnp.linalg.norm(f.heading_error),
-            rotation_error_rad=jnp.abs(f.roll_error),
-            contact_ratio=jnp.where(held, f.contact_graspable.sum() / jnp.maximum(contacts, 1), 0),
-            n_contacts=contacts,
-            lift=f.lift,
-            unstable=f.unstable,
-        )
-        return out
-
-    def _dummy_features(self) -> Features:
-        idx = self._index
-        n_l, n_j, n_u = len(idx.link_body_ids), len(idx.finger_qpos_adr), self.action_size
-        z = jnp.zeros
-        return Features(
-            z(n_j),
-            z(n_u),
-            z(6),
-            z(3),
-            z(4),
-            z(6),
-            z((n_l, 3)),
-            jnp.eye(3),
-            z(3),
-            z(n_l),
-            z(n_l),
-            z(n_l),
-            z(n_l),
-            z((n_l, 3)),
-            z((n_l, 3)),
-            z(3),
-            z(()),
-            z(()),
-            z(3),
-            z(()),
-            z(()),
-            z(()),
-            z(()),
-        )
+        return step_metrics(self._cfg, f, terms)

@@ -136,7 +136,7 @@ def sample_objective(rng: jax.Array, obj: ObjectData, cfg, extent: HandExtent) -
         target = p + oc.toward_centroid * rot.normalize(centroid - p)
         width = grasp_width(pts, mask, frame)
         clear = jnp.minimum(
-            table_clearance(extent, target, frame, cfg.start_distance),
+            table_clearance(extent, target, frame, cfg.episode.start_distance),
             table_clearance(extent, target, frame, 0.0, rigid_only=True),
         )
         return target, width, clear

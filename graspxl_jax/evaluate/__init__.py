@@ -5,7 +5,7 @@ docs/evaluation.md.
 same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> action``.
 """
 
-from graspxl_jax.env.grasp_env import closed_pose, grasp_targets
+from graspxl_jax.env.poses import closed_pose, grasp_targets
 from graspxl_jax.evaluate.baseline import (
     Controller,
     PDBaseline,

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import State
 
-from graspxl_jax.env.grasp_env import grasp_targets
+from graspxl_jax.env.poses import grasp_targets
 from graspxl_jax.scene.build import Scene
 
 Controller = Callable[[State], jax.Array]

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
-from graspxl_jax.env.grasp_env import hand_extent
+from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.generate import shards

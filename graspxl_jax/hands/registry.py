@@ -30,7 +30,7 @@ SHADOW = _menagerie_spec(
     source="MuJoCo Menagerie shadow_hand/right_hand.xml (Shadow Dexterous Hand E3M5)",
     licence="Apache-2.0",
     # The hand's own wrist deviation: its lopsided range would close it 0.38 rad (the range
-    # rule of env.grasp_env.closed_pose), turning the palm off the heading in every grasp.
+    # rule of env.poses.closed_pose), turning the palm off the heading in every grasp.
     grasp_pose=(("rh_WRJ2", 0.0),),
     # At 4, 29 of 40 PD trials on knives and scissors blew up; at 8 and 16, none.
     solver_iterations=8,

@@ -40,7 +40,7 @@ class HandSpec:
         their mean.
       open_pose: (joint name, angle) pairs of the open initial pose; joints not listed are 0.
       grasp_pose: (joint name, angle) pairs of the closed grasp the env's finger guidance and
-        the PD baseline close to, for joints the range rule of `env.grasp_env.closed_pose`
+        the PD baseline close to, for joints the range rule of `env.poses.closed_pose`
         gets wrong (a thumb's opposition); used as given, whatever ``closure``. Joints not
         listed follow the range rule.
       wrist_kp_pos, wrist_kv_pos: wrist slide PD gains (N/m, N s/m).

@@ -7,8 +7,8 @@ import pytest
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.bench.clearance import table_penetration
-from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.env.objectives import Objective, table_clearance
+from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train.run import resolve_hand
 

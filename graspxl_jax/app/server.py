@@ -502,7 +502,9 @@ class GraspApp:
         if self._body_meshes[0] != self.choices.hand:
             self._body_meshes = (self.choices.hand, geometry.body_meshes(model, hand_geoms(model)))
         meshes = self._body_meshes[1]
-        q = geometry.start_qpos(env.scene, self.prepared.objective, 0, env.config.start_distance)
+        q = geometry.start_qpos(
+            env.scene, self.prepared.objective, 0, env.config.episode.start_distance
+        )
         poses = geometry.body_poses(model, q[None], list(meshes))[0]
         view.draw_hand(self.server.scene, meshes, "/start", poses)
         if self.playback is not None and self._hand_handles:

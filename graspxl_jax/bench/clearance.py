@@ -7,8 +7,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from graspxl_jax.env.poses import open_pose, wrist_pose
 from graspxl_jax.env.objectives import Objective
+from graspxl_jax.env.poses import open_pose, wrist_pose
 from graspxl_jax.scene.build import Scene
 
 

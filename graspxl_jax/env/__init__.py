@@ -1,7 +1,14 @@
 """The GraspXL environment (pure JAX, one world) and its batching wrapper."""
 
 from graspxl_jax.env.batch import WorldBatch, make_batched_env, settle_rest_pose, stack_object_data
-from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, set_phase
+from graspxl_jax.env.config import (
+    PHASES,
+    REWARD_SCALES,
+    default_config,
+    episode_steps,
+    migrate,
+    set_phase,
+)
 from graspxl_jax.env.features import Features, compute_features, static_maps
 from graspxl_jax.env.grasp_env import GraspEnv
 from graspxl_jax.env.objectives import ObjectData, Objective, make_objective, sample_objective
@@ -16,8 +23,10 @@ __all__ = [
     "WorldBatch",
     "compute_features",
     "default_config",
+    "episode_steps",
     "make_batched_env",
     "make_objective",
+    "migrate",
     "sample_objective",
     "set_phase",
     "settle_rest_pose",

@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="extend",
         default=[],
         metavar="KEY=VALUE",
-        help="env config overrides, e.g. grasp_steps=50",
+        help="env config overrides, e.g. episode.grasp_steps=50",
     )
     p.add_argument(
         "--data-root",
@@ -85,7 +85,7 @@ def _controller_setup(args):
         if not args.hand:
             raise HandError(f"--baseline {args.baseline} needs --hand")
         cfg = default_config("free")
-        cfg.lift_steps = LIFT_STEPS
+        cfg.episode.lift_steps = LIFT_STEPS
         if args.baseline == "guidance":
 
             def make(env):
@@ -164,9 +164,9 @@ def run(args) -> dict:
         per_object=args.per_object,
         objectives_file=args.objectives,
         phase=cfg.phase,
-        grasp_steps=cfg.grasp_steps,
-        hold_steps=cfg.hold_steps,
-        lift_steps=cfg.lift_steps,
+        grasp_steps=cfg.episode.grasp_steps,
+        hold_steps=cfg.episode.hold_steps,
+        lift_steps=cfg.episode.lift_steps,
         overrides=list(args.set),
         backend=result["backend"],
     )

@@ -16,7 +16,7 @@ The paper's PD baseline drives the hand's PD controller to a grasp pose found by
   the grasp steps) on in any case.
 
 It runs through the same env and metrics as a policy: ``controller(state) -> action``, with
-the env's own finger guidance and press off (``finger_guidance=False``, ``guidance_press=0``;
+the env's own finger guidance and press off (``guidance.fingers=False``, ``guidance.press=0``;
 the baseline closes the fingers and presses itself). The env's finger guidance and press are
 this closing rule and press, for a policy's residual to start from.
 """
@@ -67,8 +67,8 @@ class PDBaseline:
 def pd_env_config(cfg):
     """``cfg`` (changed in place and returned) for the PD baseline: the env's finger guidance
     and press off, since the baseline closes the fingers and presses itself."""
-    cfg.finger_guidance = False
-    cfg.guidance_press = 0.0
+    cfg.guidance.fingers = False
+    cfg.guidance.press = 0.0
     return cfg
 
 
@@ -82,22 +82,22 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
 
     Args:
       scene: the env's scene (hand actuators and ranges).
-      cfg: the env config (``grasp_steps``, ``action_std_finger``, ``action_std_wrist``),
-        with ``finger_guidance`` and ``guidance_press`` off (`pd_env_config`).
+      cfg: the env config (``episode.grasp_steps``, ``action.finger_std``, ``action.wrist_std``),
+        with ``guidance.fingers`` and ``guidance.press`` off (`pd_env_config`).
       baseline: the heuristic's settings.
 
     Raises:
       ValueError: the env's finger guidance or press is on (it would close the fingers or
         press twice).
     """
-    if cfg.finger_guidance:
+    if cfg.guidance.fingers:
         raise ValueError(
             "the PD baseline closes the fingers itself: give it an env config with "
-            "finger_guidance=False (evaluate.baseline.pd_env_config)"
+            "guidance.fingers=False (evaluate.baseline.pd_env_config)"
         )
-    if cfg.guidance_press:
+    if cfg.guidance.press:
         raise ValueError(
-            "the PD baseline presses itself: give it an env config with guidance_press=0 "
+            "the PD baseline presses itself: give it an env config with guidance.press=0 "
             "(evaluate.baseline.pd_env_config)"
         )
     idx, m = scene.index, scene.mj_model
@@ -105,11 +105,11 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
     closed, moving = grasp_targets(scene, baseline.closure, baseline.symmetric_tolerance)
     closed = jnp.asarray(closed, jnp.float32)
     moving = jnp.asarray(moving, jnp.float32)
-    latest = baseline.close_latest * cfg.grasp_steps
+    latest = baseline.close_latest * cfg.episode.grasp_steps
     near_cm = 100.0 * baseline.close_distance
-    std, nu = cfg.action_std_finger, int(m.nu)
+    std, nu = cfg.action.finger_std, int(m.nu)
     slides = np.asarray(idx.wrist_actuator_ids[:3])
-    std_wrist = max(cfg.action_std_wrist, 1e-9)
+    std_wrist = max(cfg.action.wrist_std, 1e-9)
 
     def controller(state: State) -> jax.Array:
         near = state.metrics["midpoint_error_cm"] < near_cm  # (N,)
@@ -117,7 +117,7 @@ def pd_controller(scene: Scene, cfg, baseline: PDBaseline = PDBaseline()) -> Con
         target = state.info["targets"][:, fingers]  # (N, A)
         finger = jnp.clip((closed - target) / std, -1.0, 1.0) * moving * closing
         heading = state.info["objective"].heading  # (N, 3)
-        if cfg.wrist_action_frame == "hand":  # the palm normal is the hand frame's x
+        if cfg.action.wrist_frame == "hand":  # the palm normal is the hand frame's x
             heading = jnp.zeros_like(heading).at[:, 0].set(1.0)
         push = baseline.press * heading
         wrist = jnp.clip(push / std_wrist, -1.0, 1.0)

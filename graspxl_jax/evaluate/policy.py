@@ -43,7 +43,7 @@ class Policy:
     def env_config(self, lift_steps: int = 50):
         """The env config of evaluation: the run's env settings, phase ``free``, with lift."""
         cfg = env_config(self.train_config, "free")
-        cfg.lift_steps = lift_steps
+        cfg.episode.lift_steps = lift_steps
         return cfg
 
 

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm import tqdm
 
-from graspxl_jax.env import WorldBatch, make_batched_env, make_objective
+from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env, make_objective
 from graspxl_jax.env.objectives import Objective, world_points
 from graspxl_jax.errors import MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
@@ -307,7 +307,7 @@ def evaluate(
     n_pieces = max(a.n_pieces for a in assets)
     scene_config = dataclasses.replace(scene_config or SceneConfig(), n_pieces=n_pieces)
     scene = build_scene(hand, hand.build(), scene_config)
-    n_steps = int(cfg.grasp_steps + cfg.hold_steps + cfg.lift_steps)
+    n_steps = episode_steps(cfg, with_lift=True)
     batches = [trials[i : i + max_worlds] for i in range(0, len(trials), max_worlds)]
     start = time.perf_counter()
     bar = tqdm(total=n_steps * len(batches), unit="step", desc="evaluate", disable=not progress)
@@ -350,8 +350,8 @@ def evaluate(
     bar.close()
     recorded = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.RECORD_KEYS}
     final = metrics.final_metrics(recorded)
-    hold_end = int(cfg.grasp_steps + cfg.hold_steps)
-    outcome = metrics.outcomes(recorded, hold_end, float(cfg.success_lift))
+    hold_end = episode_steps(cfg, with_lift=False)
+    outcome = metrics.outcomes(recorded, hold_end, float(cfg.success.lift))
     trial_object = np.array([t.object for t in trials])
     summary = metrics.summarize(dict(final, outcome=outcome), trial_object, [s for s, _ in objects])
     per_trial = [

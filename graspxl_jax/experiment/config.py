@@ -128,7 +128,7 @@ class Row:
       given: objective components given to the policy (the others take their defaults).
       friction_spread: each object's friction is drawn uniformly within this of the scene's
         default friction (seeded per object); 0 keeps the default.
-      eval_overrides: env config overrides of the evaluation (``grasp_steps=50``).
+      eval_overrides: env config overrides of the evaluation (``episode.grasp_steps=50``).
       seed: objective sampling (and friction) seed.
     """
 

@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="extend",
         default=[],
         metavar="KEY=VALUE",
-        help="env config overrides, e.g. grasp_steps=50",
+        help="env config overrides, e.g. episode.grasp_steps=50",
     )
     p.add_argument(
         "--ray",

@@ -52,7 +52,7 @@ def rollout_bench(
     import numpy as np
 
     from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
-    from graspxl_jax.env import default_config, make_batched_env
+    from graspxl_jax.env import default_config, episode_steps, make_batched_env
     from graspxl_jax.evaluate.baseline import pd_controller, pd_env_config
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
@@ -62,8 +62,9 @@ def rollout_bench(
 
     hand = resolve_hand(hand_name)
     cfg = pd_env_config(default_config("free"))
-    cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = steps
-    n_steps = sum(steps)
+    e = cfg.episode
+    e.grasp_steps, e.hold_steps, e.lift_steps = steps
+    n_steps = episode_steps(cfg, with_lift=True)
     scene = build_scene(hand, hand.build(), scene_config(pieces, scene_overrides))
     mesh = world_mesh()
     n = padded_worlds(batch, mesh.size)

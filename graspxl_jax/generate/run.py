@@ -26,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from graspxl_jax.env.config import episode_steps
 from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
@@ -70,7 +71,7 @@ class Job:
 
     @property
     def n_steps(self) -> int:
-        return int(self.cfg.grasp_steps + self.cfg.hold_steps + self.cfg.lift_steps)
+        return episode_steps(self.cfg, with_lift=True)
 
 
 def identity(job: Job) -> dict:

@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="extend",
         default=[],
         metavar="KEY=VALUE",
-        help="env config overrides, e.g. grasp_steps=50",
+        help="env config overrides, e.g. episode.grasp_steps=50",
     )
     p.add_argument("--no-video", action="store_true", help="skip rendering")
     p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")

@@ -55,7 +55,7 @@ class ControllerChoice:
         if self.policy is not None:
             return self.policy.env_config(LIFT_STEPS)
         cfg = default_config("free")
-        cfg.lift_steps = LIFT_STEPS
+        cfg.episode.lift_steps = LIFT_STEPS
         return pd_env_config(cfg)
 
     def make(self, env: WorldBatch) -> Controller:

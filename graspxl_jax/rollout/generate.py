@@ -17,7 +17,7 @@ import jax
 import numpy as np
 from ml_collections import config_dict
 
-from graspxl_jax.env import WorldBatch, make_batched_env
+from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.hands import HandSpec
@@ -105,7 +105,7 @@ def check_inputs(
       heading, midpoint: ``"x,y,z"`` strings or 3-sequences; rotation: the roll (rad).
       graspable: a selector (dict, list, JSON text or a ``.json`` path), or None.
       num: K worlds (objectives); seed: sampling seed.
-      overrides: env config overrides ``key=value`` (e.g. ``grasp_steps=20``).
+      overrides: env config overrides ``key=value`` (e.g. ``episode.grasp_steps=20``).
       backend: `graspxl_jax.physics.BACKENDS` name; threads: native threads (None: the
         usable cores).
 
@@ -180,7 +180,7 @@ def build(inputs: Inputs, cache_dir=None) -> tuple[ObjectAsset, Simulator]:
     )
     controller = inputs.choice.make(env)
     cfg = inputs.config
-    n_steps = int(cfg.grasp_steps + cfg.hold_steps + cfg.lift_steps)
+    n_steps = episode_steps(cfg, with_lift=True)
     return asset, make_simulator(env, controller, n_steps)
 
 
@@ -276,9 +276,9 @@ def generate(
         num=inputs.num,
         user_objective=dataclasses.asdict(inputs.user),
         n_steps=sim.n_steps,
-        grasp_steps=int(cfg.grasp_steps),
-        hold_steps=int(cfg.hold_steps),
-        lift_steps=int(cfg.lift_steps),
+        grasp_steps=int(cfg.episode.grasp_steps),
+        hold_steps=int(cfg.episode.hold_steps),
+        lift_steps=int(cfg.episode.lift_steps),
         env_config=json.loads(json.dumps(cfg.to_dict())),
         backend=inputs.backend,
     )

@@ -80,7 +80,7 @@ def build_motion(
         object_points=np.asarray(env.objects.points[0], np.float32),
         object_rest_pos=np.asarray(env.objects.rest_pos[0], np.float32),
         object_rest_quat=np.asarray(env.objects.rest_quat[0], np.float32),
-        dt=np.float32(cfg.ctrl_dt),
+        dt=np.float32(cfg.episode.ctrl_dt),
         meta=np.array(json.dumps(meta)),
         version=np.int32(MOTION_VERSION),
     )

@@ -56,7 +56,7 @@ def frame_of(env: WorldBatch, state: State, action: jax.Array) -> dict[str, jax.
     """
     base = env.unwrapped
     idx, maps = base.scene.index, static_maps(base.scene.mj_model, base.scene.index)
-    max_vel = base.config.max_velocity
+    max_vel = base.config.physics.max_velocity
     r = jax.vmap(base.physics.readout)(state.pipeline_state)
 
     def features(readout, obj, objective):

@@ -5,7 +5,7 @@
 
 from graspxl_jax.train.config import Chunk, apply_overrides, env_config, plan_chunks, train_config
 from graspxl_jax.train.run import DEFAULT_OBJECTS, load_objects, resolve_hand, train
-from graspxl_jax.train.wrappers import AutoResetInfo, episode_length, wrap_for_training
+from graspxl_jax.train.wrappers import AutoResetInfo, wrap_for_training
 
 __all__ = [
     "DEFAULT_OBJECTS",
@@ -13,7 +13,6 @@ __all__ = [
     "Chunk",
     "apply_overrides",
     "env_config",
-    "episode_length",
     "load_objects",
     "plan_chunks",
     "resolve_hand",

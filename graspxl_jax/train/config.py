@@ -14,7 +14,7 @@ from collections.abc import Iterable
 
 from ml_collections import config_dict
 
-from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, set_phase
+from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, renamed_key, set_phase
 from graspxl_jax.errors import GraspXLError
 
 # Per-hand deviations from the common settings (dotted keys). Hands whose collision geometry
@@ -84,8 +84,8 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     cfg.network.policy_init_std = None
 
     env = default_config("fixed").to_dict()
-    del env["phase"], env["reward"]
-    env["lift_steps"] = 50  # phase `free` trains the lift it is evaluated on
+    del env["phase"], env["reward"]["scales"]
+    env["episode"]["lift_steps"] = 50  # phase `free` trains the lift it is evaluated on
     cfg.env = config_dict.ConfigDict(env)
     cfg.reward = config_dict.ConfigDict({ph: dict(REWARD_SCALES[ph]) for ph in PHASES})
 
@@ -108,13 +108,16 @@ def apply_overrides(cfg: config_dict.ConfigDict, items: Iterable[str]) -> config
     """Apply ``key.sub=value`` overrides in place (type-checked by the ConfigDict).
 
     Raises:
-      GraspXLError: a malformed item, an unknown key, or a value of the wrong type.
+      GraspXLError: a malformed item, an unknown key (naming the grouped key where it is one
+        of the env config's flat layout, `graspxl_jax.env.config.FLAT_KEYS`), or a value of
+        the wrong type.
     """
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise GraspXLError(f"override {item!r} is not of the form key=value")
-        *parents, leaf = key.strip().split(".")
+        key = key.strip()
+        *parents, leaf = key.split(".")
         node = cfg
         try:
             for part in parents:
@@ -124,12 +127,22 @@ def apply_overrides(cfg: config_dict.ConfigDict, items: Iterable[str]) -> config
             value = _parse_value(text)
             if isinstance(value, list):
                 value = tuple(value)
+            if isinstance(node[leaf], config_dict.ConfigDict) and not isinstance(value, dict):
+                raise TypeError(f"{key!r} is a group of settings, not one")
             node[leaf] = value
         except KeyError:
-            raise GraspXLError(f"override {item!r}: unknown key {key!r}") from None
+            hint = _renamed_hint(cfg, key)
+            raise GraspXLError(f"override {item!r}: unknown key {key!r}{hint}") from None
         except TypeError as e:
-            raise GraspXLError(f"override {item!r}: {e}") from None
+            raise GraspXLError(f"override {item!r}: {e}{_renamed_hint(cfg, key)}") from None
     return cfg
+
+
+def _renamed_hint(cfg: config_dict.ConfigDict, key: str) -> str:
+    """Where the env config's flat-layout ``key`` lives now, as the end of an error message
+    (a training config's bare env key gets its ``env.`` prefix); empty for other keys."""
+    new = renamed_key(key if "env" not in cfg or key.startswith("env.") else f"env.{key}")
+    return f"; the env settings are grouped now: use {new!r}" if new else ""
 
 
 def env_config(cfg: config_dict.ConfigDict, phase: str) -> config_dict.ConfigDict:

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 import jax
 from brax.training.agents.ppo import train as ppo
 
-from graspxl_jax.env import make_batched_env
+from graspxl_jax.env import episode_steps, make_batched_env, migrate
 from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
 from graspxl_jax.hands import HandSpec, hand_id, hand_spec
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
@@ -30,7 +30,7 @@ from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
 from graspxl_jax.train.config import Chunk, env_config, evaluates, plan_chunks, train_config
 from graspxl_jax.train.log import RunLogger
-from graspxl_jax.train.wrappers import episode_length, wrap_for_training
+from graspxl_jax.train.wrappers import wrap_for_training
 
 # One seed of each procedural family of the train split.
 DEFAULT_OBJECTS = tuple(
@@ -314,7 +314,7 @@ def train(
             _, params, metrics = ppo.train(
                 environment=env,
                 num_timesteps=chunk.steps,
-                episode_length=episode_length(env_cfg),
+                episode_length=episode_steps(env_cfg),
                 seed=cfg.seed + chunk.index,
                 restore_params=params,
                 save_checkpoint_path=str(tmp),
@@ -387,15 +387,18 @@ def _with_legacy_values(stored: dict) -> dict:
     made before them: no observation clip, Brax's policy init, the spin penalty that
     ``object_velocity`` then included (their episodes had no lift, so its linear part is
     unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance,
-    world-frame wrist residuals and no guidance press."""
+    world-frame wrist residuals and no guidance press. A flat env config (runs made before
+    its groups) is migrated first (`graspxl_jax.env.migrate`)."""
     if "network" in stored:
         stored["network"].setdefault("obs_clip", 0.0)
         stored["network"].setdefault("policy_output_scale", 1.0)
     if "env" in stored:
-        stored["env"].setdefault("impratio", 1.0)
-        stored["env"].setdefault("finger_guidance", False)
-        stored["env"].setdefault("wrist_action_frame", "world")
-        stored["env"].setdefault("guidance_press", 0.0)
+        env = stored["env"] = migrate(stored["env"])
+        legacy = {"physics.impratio": 1.0, "guidance.fingers": False}
+        legacy.update({"action.wrist_frame": "world", "guidance.press": 0.0})
+        for key, value in legacy.items():
+            group, leaf = key.split(".")
+            env.setdefault(group, {}).setdefault(leaf, value)
     for scales in stored.get("reward", {}).values():
         if "object_velocity" in scales:
             scales.setdefault("object_spin", scales["object_velocity"])

@@ -79,7 +79,7 @@ def wrap_for_training(
 
     Args:
       env: a batched env (`WorldBatch`; ``reset`` takes ``(N, 2)`` keys).
-      episode_length: control steps per episode (``grasp_steps + hold_steps + lift_steps``).
+      episode_length: control steps per episode (`graspxl_jax.env.episode_steps`).
       action_repeat: env steps per policy step.
       randomization_fn: must be None: per-world models live in the `WorldBatch` already.
 
@@ -91,9 +91,3 @@ def wrap_for_training(
             "randomization_fn is not supported: the WorldBatch owns the per-world models"
         )
     return AutoResetInfo(EpisodeWrapper(KeepMetrics(env), episode_length, action_repeat))
-
-
-def episode_length(env_config) -> int:
-    """Control steps of one episode of an env config: grasp + hold (+ lift, phase `free`)."""
-    lift = env_config.lift_steps if env_config.phase == "free" else 0
-    return int(env_config.grasp_steps + env_config.hold_steps + lift)

@@ -142,7 +142,7 @@ def make_rollout(env, with_features: bool):
     batch = env._batch
     scene = env.unwrapped.scene
     maps = static_maps(scene.mj_model, scene.index)
-    max_vel = env.unwrapped.config.max_velocity
+    max_vel = env.unwrapped.config.physics.max_velocity
 
     def forward_features(m, obj, objective, qpos, qvel, ctrl):
         d = mjx.make_data(m).replace(qpos=qpos, qvel=qvel, ctrl=ctrl)
@@ -258,7 +258,7 @@ class Rollout:
         # native split the force 0.016 / 0.086 against 0.030 / 0.029).
         config = default_config()
         if oracle:
-            config.impratio = 1.0
+            config.physics.impratio = 1.0
         self.backend = "mjx" if oracle else "native"
         self.scene, self.env = small_env(
             hand, assets, n_worlds=2, config=config, backend=self.backend

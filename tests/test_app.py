@@ -28,7 +28,7 @@ from graspxl_jax.rollout.__main__ import main as rollout_main
 
 pytestmark = pytest.mark.xdist_group("app")
 
-EPISODE = ("grasp_steps=60", "hold_steps=10", "lift_steps=20")
+EPISODE = ("episode.grasp_steps=60", "episode.hold_steps=10", "episode.lift_steps=20")
 K = 2
 HEADING = (0.0, -1.0, -0.3)
 
@@ -76,7 +76,7 @@ def test_choices_are_the_cli_flags():
         graspable={"part": ["body"]},
         num=3,
         seed=4,
-        overrides=("grasp_steps=20",),
+        overrides=("episode.grasp_steps=20",),
     )
     argv = c.argv(out="o")
     assert argv == [
@@ -100,15 +100,16 @@ def test_choices_are_the_cli_flags():
         "--out",
         "o",
         "--set",
-        "grasp_steps=20",
+        "episode.grasp_steps=20",
     ]
     args = c.parse(out="o")  # the rollout CLI's own parser reads them back
     assert (args.hand, args.heading, args.rotation, args.num) == ("shadow", "0,-1,-0.3", "-0.5", 3)
-    assert json.loads(args.graspable) == {"part": ["body"]} and args.set == ["grasp_steps=20"]
+    assert json.loads(args.graspable) == {"part": ["body"]}
+    assert args.set == ["episode.grasp_steps=20"]
     assert c.command_line().startswith("python -m graspxl_jax.rollout --hand shadow")
     inputs = c.inputs()
     assert inputs.user.heading == (0.0, -1.0, -0.3) and inputs.num == 3
-    assert int(inputs.config.grasp_steps) == 20
+    assert int(inputs.config.episode.grasp_steps) == 20
 
 
 def test_heading_helpers():

@@ -34,7 +34,7 @@ def test_pd_outcomes_agree_across_backends():
     hand = hand_spec("mano")
     objects = [(s, prepare(s)) for s in OBJECTS]
     cfg = pd_env_config(default_config("free"))
-    cfg.lift_steps = LIFT_STEPS
+    cfg.episode.lift_steps = LIFT_STEPS
 
     def make(env):
         return pd_controller(env.unwrapped.scene, env.unwrapped.config, PDBaseline())

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from helpers import box_asset
 
-from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.env import default_config, guidance, make_batched_env
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train.run import resolve_hand
 
@@ -60,11 +60,11 @@ def test_a_constant_wrist_action_offsets_where_the_midpoint_settles(free_air_run
     full backward action on the slides (hand frame: -x, against the palm normal) offsets that
     by `action_std_wrist` (5 mm), to 10 mm past it."""
     cfg, _, err, *_ = free_air_run
-    assert cfg.guidance_press > cfg.action_std_wrist > 0
+    assert cfg.guidance.press > cfg.action.wrist_std > 0
     err = err[:, :2]  # (STEPS, 2): worlds 0 and 1
     assert (err[0] > 25.0).all()  # 30 cm back along the heading at the start
-    assert abs(err[-1, 0] - 100 * cfg.guidance_press) < 0.15, err[-5:]
-    offset = 100 * (cfg.guidance_press - cfg.action_std_wrist)
+    assert abs(err[-1, 0] - 100 * cfg.guidance.press) < 0.15, err[-5:]
+    offset = 100 * (cfg.guidance.press - cfg.action.wrist_std)
     assert abs(err[-1, 1] - offset) < 0.15, err[-5:]
     assert np.ptp(err[-20:], axis=0).max() < 0.05  # settled, not drifting
 
@@ -79,20 +79,20 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     10 steps, then acts 0: its targets end that residual (10 x action_std_finger) short of the
     closed pose. (Off: the lift test.)"""
     cfg, scene, _, closing, targets, flag = free_air_run
-    n = cfg.grasp_steps
+    n = cfg.episode.grasp_steps
     closing, targets, flag = closing[:n], targets[:n], flag[:n]
     start = int(np.argmax(closing[:, 0]))
-    assert 0 < start < cfg.close_latest * cfg.grasp_steps  # arrived, then closed
+    assert 0 < start < cfg.guidance.close_latest * cfg.episode.grasp_steps  # arrived, then closed
     assert (closing[start:, 0] == 1).all() and (flag == closing).all()
     fingers = np.asarray(scene.index.finger_actuator_ids)
     lo, hi = scene.mj_model.actuator_ctrlrange[fingers].T
-    closed = lo + cfg.closure * (hi - lo)  # the tiny hand's flexion ranges: far end high
+    closed = lo + cfg.guidance.closure * (hi - lo)  # the tiny hand's flexion ranges: far end high
     open_t = targets[start - 1, 0]
     steps = np.diff(targets[start - 1 :, 0], axis=0)
-    assert steps.max() <= cfg.finger_guidance_step + 1e-6 and steps.min() >= -1e-6
+    assert steps.max() <= cfg.guidance.finger_step + 1e-6 and steps.min() >= -1e-6
     np.testing.assert_allclose(targets[-1, 0], closed, atol=1e-5)
     assert (open_t < closed - 0.5).all()
-    residual = OPEN_STEPS * cfg.action_std_finger
+    residual = OPEN_STEPS * cfg.action.finger_std
     np.testing.assert_allclose(targets[-1, 2], closed - residual, atol=1e-5)
 
 
@@ -103,13 +103,13 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     cfg = default_config("free")
-    with cfg.unlocked():
-        cfg.grasp_steps, cfg.hold_steps, cfg.lift_steps = 40, 0, 20
+    e = cfg.episode
+    e.grasp_steps, e.hold_steps, e.lift_steps = 40, 0, 20
     # MuJoCo's default: the box then lies perfectly still (at 10 MJX kicks it up ~0.2 mm every
     # ~9 steps, which this exact cost check would see).
-    cfg.impratio = 1.0
-    cfg.finger_guidance = False  # the tiny hand's midpoint (its fingertips) moves as it closes
-    cfg.guidance_press = 0.0  # settle on the target itself
+    cfg.physics.impratio = 1.0
+    cfg.guidance.fingers = False  # the tiny hand's midpoint (its fingertips) moves as it closes
+    cfg.guidance.press = 0.0  # settle on the target itself
     env = make_batched_env(scene, [box_asset()], 1, cfg, backend="native", threads=1)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
     objective = jax.jit(env.reset)(keys).info["objective"]
@@ -123,7 +123,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
 
     last, (err, obj_vel, obs) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=70))(state)
     err, obj_vel = np.asarray(err)[:, 0], np.asarray(obj_vel)[:, 0]
-    rate = cfg.lift_height / cfg.lift_steps / cfg.ctrl_dt  # m/s
+    rate = e.lift_height / e.lift_steps / e.ctrl_dt  # m/s
     scale = cfg.reward.scales.object_velocity
     np.testing.assert_allclose(obj_vel[45:60], scale * rate**2, rtol=1e-3)  # box at rest
     assert abs(obj_vel[-1]) < 1e-6  # the target stopped at 20 cm up
@@ -131,7 +131,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     np.testing.assert_allclose(np.asarray(obs)[[39, 49, 59, 69], 0, -1], [0, 0.5, 1, 1], atol=1e-6)
     sites = jax.vmap(env.unwrapped.physics.readout)(last.pipeline_state).midpoint_sites[0]
     rise = float(sites.mean(0)[2] - (free_air.midpoint[0, 2]))
-    assert abs(rise - cfg.lift_height) < 0.02
+    assert abs(rise - e.lift_height) < 0.02
     # Without finger guidance the fingers never close, and the closing flag is not observed.
     fingers = np.asarray(scene.index.finger_actuator_ids)
     np.testing.assert_array_equal(
@@ -140,12 +140,12 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     assert env.observation_size == make_batched_env(scene, [box_asset()], 1).observation_size - 1
 
     fixed = make_batched_env(scene, [box_asset()], 1, default_config("fixed"))
-    assert float(fixed.env._lift(jnp.int32(1000))) == 0.0
+    assert float(guidance.lift(jnp.int32(1000), fixed.env.config)) == 0.0
 
 
 def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
     """MuJoCo's friction stiffness comes from the env config (part of a run's identity), not
-    from the scene: the model handed to every physics substep carries ``cfg.impratio``, on
+    from the scene: the model handed to every physics substep carries ``cfg.physics.impratio``, on
     both backends."""
     from mujoco import mjx
 
@@ -163,11 +163,11 @@ def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
     data = mjx.make_data(scene.mjx_model)
     for ratio in (1.0, 18.0):
         cfg = default_config("free")
-        cfg.impratio = ratio
+        cfg.physics.impratio = ratio
         env = make_batched_env(scene, [box_asset()], 1, cfg, backend="mjx").env
         env.physics.step(scene.mjx_model, data, data.ctrl, hold=False)
         native = make_batched_env(scene, [box_asset()], 1, cfg, backend="native").env
         assert [m.opt.impratio for m in native.physics.models] == [ratio]
     assert float(scene.mjx_model.opt.impratio) == 1.0
     assert seen == [1.0, 18.0]  # one trace of the substep scan per env
-    assert default_config().impratio > 1.0
+    assert default_config().physics.impratio > 1.0

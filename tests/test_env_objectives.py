@@ -41,7 +41,7 @@ def _clearance(midpoint, frames, distance, rigid_only=False):
 def _check_clear(o, cfg):
     """The open hand clears the table at the start, its palm also at the target."""
     frames = _frames(o.heading, o.roll)
-    start = _clearance(o.midpoint, frames, cfg.start_distance)
+    start = _clearance(o.midpoint, frames, cfg.episode.start_distance)
     target = _clearance(o.midpoint, frames, 0.0, rigid_only=True)
     assert (start > cfg.objective.min_clearance - 1e-6).all(), start.min()
     assert (target > cfg.objective.min_clearance - 1e-6).all(), target.min()

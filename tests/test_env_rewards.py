@@ -45,9 +45,9 @@ def _features(rng: np.random.Generator, contacts: bool = True) -> Features:
 def _reference(f: Features, mass: float, tips: np.ndarray, cfg, anatomy: float, goal_vel) -> dict:
     """The reward terms written out with loops over links (float64)."""
     f = Features(*[np.asarray(x, np.float64) for x in f])
-    cap = cfg.force_cap * mass * 9.81
-    clip = cfg.distance_clip
-    weights = [cfg.fingertip_weight if t else 1.0 for t in tips]
+    cap = cfg.reward.force_cap * mass * 9.81
+    clip = cfg.reward.distance_clip
+    weights = [cfg.reward.fingertip_weight if t else 1.0 for t in tips]
     total_w = sum(weights)
     out = dict.fromkeys(
         [
@@ -79,7 +79,7 @@ def _reference(f: Features, mass: float, tips: np.ndarray, cfg, anatomy: float, 
         object_velocity=sum((f.object_vel[i] - goal_vel[i]) ** 2 for i in range(3)),
         object_spin=sum(c * c for c in f.object_vel[3:]),
         anatomy=anatomy,
-        displacement=1.0 if f.displacement > cfg.displacement_limit else 0.0,
+        displacement=1.0 if f.displacement > cfg.episode.displacement_limit else 0.0,
     )
     return out
 

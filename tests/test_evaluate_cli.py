@@ -22,7 +22,7 @@ from graspxl_jax.evaluate.protocol import batch_fingerprint
 
 pytestmark = pytest.mark.xdist_group("evaluate")
 
-SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
+SHORT = ["--set", "episode.grasp_steps=4", "episode.hold_steps=2", "episode.lift_steps=2"]
 KEYS = ("midpoint_error_cm", "heading_error_rad", "rotation_error_rad", "contact_ratio")
 
 

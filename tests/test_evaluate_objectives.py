@@ -226,7 +226,7 @@ def test_load_policy_restores_params_and_acts(tmp_path):
     assert policy.hand == "mano" and policy.observation_size == 5
     for got, want in zip(jax.tree.leaves(policy.params), jax.tree.leaves(params), strict=True):
         np.testing.assert_allclose(got, want)
-    assert policy.env_config().phase == "free" and policy.env_config().lift_steps == 50
+    assert policy.env_config().phase == "free" and policy.env_config().episode.lift_steps == 50
     act = policy_controller(policy)(types.SimpleNamespace(obs=np.ones((2, 5), np.float32)))
     assert act.shape == (2, 3) and np.all(np.abs(act) <= 1.0)
 
@@ -243,16 +243,16 @@ def test_pd_controller_closes_near_the_target_or_late():
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     cfg = default_config("free")
     baseline = PDBaseline(press=0.002, close_distance=0.03, close_latest=0.8)
-    with pytest.raises(ValueError, match="finger_guidance"):
+    with pytest.raises(ValueError, match="guidance.fingers"):
         pd_controller(scene, cfg, baseline)  # the env's own closing is on by default
-    cfg.finger_guidance = False
-    with pytest.raises(ValueError, match="guidance_press"):
+    cfg.guidance.fingers = False
+    with pytest.raises(ValueError, match="guidance.press"):
         pd_controller(scene, cfg, baseline)  # and so is its press
     controller = pd_controller(scene, pd_env_config(cfg), baseline)
     fingers = list(scene.index.finger_actuator_ids)
     closed = -0.2 + 0.8 * 1.8  # the tiny hand's range is [-0.2, 1.6]
     targets = np.zeros((4, scene.mj_model.nu), np.float32)
-    targets[3, fingers] = closed - 0.3 * cfg.action_std_finger  # almost closed
+    targets[3, fingers] = closed - 0.3 * cfg.action.finger_std  # almost closed
     heading = np.array([[1, 0, 0], [0.6, 0.8, 0], [0, 0, -1], [0, 0, -1]], np.float32)
     state = types.SimpleNamespace(
         info={
@@ -268,7 +268,7 @@ def test_pd_controller_closes_near_the_target_or_late():
     # 2 mm along the palm normal (the hand frame's x), as a fraction of the 5 mm a full action
     # offsets the target; with world-frame wrist residuals, along the target heading.
     np.testing.assert_allclose(action[:, slides], [[0.4, 0, 0]] * 4, atol=1e-4)
-    cfg.wrist_action_frame = "world"
+    cfg.action.wrist_frame = "world"
     action = np.asarray(pd_controller(scene, cfg, baseline)(state))
     np.testing.assert_allclose(action[:, slides], 0.4 * heading, atol=1e-4)
     hinges = list(scene.index.wrist_actuator_ids[3:])

@@ -39,8 +39,8 @@ def test_every_config_loads_and_its_overrides_apply():
             assert [c.phase for c in chunks][:1] == ["fixed"] and chunks[-1].phase == "free"
         assert training.config(4096).total_steps == 4096
     ablations = {t.name: t.config() for t in trainings.values()}
-    assert ablations["tables-mano-no-guidance"].env.guidance is False
-    assert ablations["tables-mano-no-distance"].env.distance_features is False
+    assert ablations["tables-mano-no-guidance"].env.guidance.wrist is False
+    assert ablations["tables-mano-no-distance"].env.observation.distance_features is False
     assert ablations["tables-faive"].ppo.num_envs == 2048  # the hand's own override survives
     for row in rows.values():
         apply_overrides(default_config("free"), row.eval_overrides)
@@ -267,13 +267,13 @@ TINY = Training(
         "ppo.num_updates_per_batch=1",
         "network.policy_hidden_layer_sizes=(16,)",
         "network.value_hidden_layer_sizes=(16,)",
-        "env.grasp_steps=4",
-        "env.hold_steps=2",
-        "env.lift_steps=2",
+        "env.episode.grasp_steps=4",
+        "env.episode.hold_steps=2",
+        "env.episode.lift_steps=2",
     ),
     "tiny",
 )
-SHORT = ("grasp_steps=4", "hold_steps=2", "lift_steps=2")
+SHORT = ("episode.grasp_steps=4", "episode.hold_steps=2", "episode.lift_steps=2")
 ROWS = [
     Row("tiny-all", BOX, 2, dict(success=50.0), "paper: none, a test", "a test",
         training=TINY, eval_overrides=SHORT),

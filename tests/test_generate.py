@@ -37,7 +37,7 @@ pytestmark = pytest.mark.xdist_group("generate")
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HAND = "test_train_learning:TINY_HAND"
-SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
+SHORT = ["--set", "episode.grasp_steps=4", "episode.hold_steps=2", "episode.lift_steps=2"]
 N_SHARDS = 5
 
 

@@ -27,7 +27,7 @@ from test_spec_rewards import (
 )
 from test_spec_success import check_success_thresholds
 
-from graspxl_jax.env import REWARD_SCALES, GraspEnv, default_config
+from graspxl_jax.env import REWARD_SCALES, GraspEnv, default_config, guidance
 
 pytestmark = pytest.mark.xdist_group(GROUP)
 
@@ -78,12 +78,11 @@ def test_a_weight_that_should_be_zero(monkeypatch, phase, term, value):
 # -- success ----------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("key", "value"),
-    [("success_lift", 0.05), ("success_lift", 0.2), ("success_midpoint", 0.05)]
-    + [("success_midpoint", 0.2)],
+    [("lift", 0.05), ("lift", 0.2), ("midpoint", 0.05), ("midpoint", 0.2)],
 )
 def test_a_wrong_success_threshold_fails(monkeypatch, key, value):
     cfg = default_config("free")
-    monkeypatch.setattr(cfg, key, value)
+    monkeypatch.setattr(cfg.success, key, value)
     with pytest.raises(AssertionError):
         check_success_thresholds(env_with(cfg))
 
@@ -124,7 +123,7 @@ def test_two_swapped_observation_blocks_fail(monkeypatch, a, b):
 
     def observe(self, f, progress, closing):
         obs = original(self, f, progress, closing)
-        layout = blocks(*sizes(self), closing=self.config.finger_guidance)
+        layout = blocks(*sizes(self), closing=self.config.guidance.fingers)
         parts, start = {}, 0
         for name, n in layout:
             parts[name], start = obs[start : start + n], start + n
@@ -154,7 +153,7 @@ def test_distance_features_that_ignore_their_switch_fail(monkeypatch):
     def observe(self, f, progress, closing):  # the distance blocks always on
         keep = self._cfg
         self._cfg = config_dict.ConfigDict(keep.to_dict())
-        self._cfg.distance_features = True
+        self._cfg.observation.distance_features = True
         try:
             return original(self, f, progress, closing)
         finally:
@@ -169,10 +168,8 @@ def test_distance_features_that_ignore_their_switch_fail(monkeypatch):
 @pytest.mark.parametrize("part", ["all", "rotation"])
 def test_reversed_guidance_fails(monkeypatch, part):
     """The wrist guidance negated (all six DoFs, or the hinges' rotation only)."""
-    original = GraspEnv._guidance
+    original = guidance.wrist_guidance
     sign = jnp.array([-1.0] * 6) if part == "all" else jnp.array([1.0] * 3 + [-1.0] * 3)
-    monkeypatch.setattr(
-        GraspEnv, "_guidance", lambda self, r, mid, goal: sign * original(self, r, mid, goal)
-    )
+    monkeypatch.setattr(guidance, "wrist_guidance", lambda *a: sign * original(*a))
     with pytest.raises(AssertionError):
         check_guidance(native_step_run())

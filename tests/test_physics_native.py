@@ -196,7 +196,7 @@ def oracle():
     """The MJX oracle run (shared with test_env_features) and a native env of the same worlds."""
     r = rollout(ORACLE_HAND)
     cfg = default_config()
-    cfg.impratio = 1.0  # the oracle's (see helpers.Rollout)
+    cfg.physics.impratio = 1.0  # the oracle's (see helpers.Rollout)
     native = make_batched_env(r.scene, _oracle_assets(), 2, cfg, backend="native", threads=1)
     return r, native
 
@@ -315,7 +315,7 @@ def test_worlds_are_isolated_under_hand_contact(tiny):
     a, b, c = box_asset("a"), box_asset("b", (0.02, 0.04, 0.03)), capsule_asset("c")
     cfg = default_config("free")
     with cfg.unlocked():
-        cfg.start_distance = 0.05
+        cfg.episode.start_distance = 0.05
     assignment = np.array([0, 1, 0])
     envs = {
         k: make_batched_env(scene, assets, 3, cfg, assignment, backend="native", threads=2)

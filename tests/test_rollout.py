@@ -31,7 +31,7 @@ from graspxl_jax.rollout.__main__ import main
 
 pytestmark = pytest.mark.xdist_group("rollout")
 
-SHORT = ["--set", "grasp_steps=4", "hold_steps=2", "lift_steps=2"]
+SHORT = ["--set", "episode.grasp_steps=4", "episode.hold_steps=2", "episode.lift_steps=2"]
 K, T = 2, 8
 
 

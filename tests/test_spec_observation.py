@@ -4,7 +4,7 @@ Sources: the paper's feature extraction Phi(s, T) = (q, d, u_h, u_o, c, f, v~, m
 (sec. 3 "Feature Extraction") and FACTS.md "Observation"; ours (docs/design.md "Observations",
 "Control"): every vector in the hand frame (the original: object frame), forces as tanh of
 force over the object's weight, the roll error as its sine and cosine, a lift-progress input,
-and the finger guidance's closing flag (only with ``finger_guidance``). The expected vector is
+and the finger guidance's closing flag (only with ``guidance.fingers``). The expected vector is
 built here in numpy from a `Features` whose blocks all hold different values, so a swapped,
 missing or mis-rotated block fails. Checks are plain functions raising `AssertionError`.
 """
@@ -126,20 +126,20 @@ def check_observation_layout(genv) -> None:
     """Every block, in order, equals the spec's value of the distinct features."""
     f = distinct_features(genv)
     weight = float(genv._object.mass) * GRAVITY
-    layout = blocks(*sizes(genv), closing=genv.config.finger_guidance)
+    layout = blocks(*sizes(genv), closing=genv.config.guidance.fingers)
     obs = _observe(genv, f)
-    want = expected_observation(f, weight, 0.25, 1.0 if genv.config.finger_guidance else None)
+    want = expected_observation(f, weight, 0.25, 1.0 if genv.config.guidance.fingers else None)
     _compare(_split(obs, layout), want)
 
 
 def check_ablations() -> None:
-    """``distance_features=False`` zeroes the two distance blocks (same length, the rest
-    unchanged); ``finger_guidance=False`` drops the closing flag (the last entry)."""
+    """``observation.distance_features=False`` zeroes the two distance blocks (same length, the rest
+    unchanged); ``guidance.fingers=False`` drops the closing flag (the last entry)."""
     full = env_with(default_config("free"))
     f = distinct_features(full)
     base = _observe(full, f)
     cfg = default_config("free")
-    cfg.distance_features = False
+    cfg.observation.distance_features = False
     no_dist = env_with(cfg)
     layout = blocks(*sizes(full))
     got, ref = _split(_observe(no_dist, f), layout), _split(base, layout)
@@ -149,7 +149,7 @@ def check_ablations() -> None:
         else:
             np.testing.assert_allclose(got[name], ref[name], atol=1e-6, err_msg=name)
     cfg = default_config("free")
-    cfg.finger_guidance = False
+    cfg.guidance.fingers = False
     no_flag = _observe(env_with(cfg), f)
     assert no_flag.shape == (base.shape[0] - 1,)
     np.testing.assert_allclose(no_flag, base[:-1], atol=1e-6)
@@ -160,7 +160,7 @@ def check_step_observation(run: dict) -> None:
     progress 0: no lift configured; closing flag from the state)."""
     env, genv = spec_env()
     state, f = run["step"], run["features"]
-    layout = blocks(*sizes(genv), closing=genv.config.finger_guidance)
+    layout = blocks(*sizes(genv), closing=genv.config.guidance.fingers)
     mass = np.asarray(env.objects.mass)
     for w in range(env.n_worlds):
         fw = jax.tree.map(lambda x, w=w: x[w], f)

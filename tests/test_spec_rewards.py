@@ -24,7 +24,7 @@ import pytest
 from helpers import box_asset
 
 from graspxl_jax import rotations as rot
-from graspxl_jax.env import Features, Objective, default_config, make_batched_env
+from graspxl_jax.env import Features, Objective, default_config, guidance, make_batched_env
 from graspxl_jax.env.rewards import reward_terms
 from graspxl_jax.scene.build import SceneConfig, build_scene
 from graspxl_jax.train.run import resolve_hand
@@ -92,7 +92,7 @@ def spec_env():
     `free`, with the hand starting on its target (``start_distance = 0``), and its `GraspEnv`.
     Nothing compiled."""
     cfg = default_config("free")
-    cfg.start_distance = 0.0
+    cfg.episode.start_distance = 0.0
     hand = resolve_hand("test_train_learning:TINY_HAND")
     scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
     env = make_batched_env(scene, [box_asset()], 3, cfg, backend="native", threads=1)
@@ -101,7 +101,7 @@ def spec_env():
 
 def env_with(cfg) -> object:
     """A copy of the shared `GraspEnv` with config ``cfg`` and world 0's object, for calling its
-    pure pieces (`_reward`, `_observe`, `_metrics`, `_guidance`) eagerly."""
+    pure pieces (`_reward`, `_observe`, `_metrics`) eagerly."""
     env, genv = spec_env()
     out = copy.copy(genv)
     out._cfg = cfg
@@ -238,10 +238,10 @@ def check_scales(phase: str) -> None:
 def check_constants(phase: str) -> None:
     """lambda, the fingertip weight, the distance clip and the displacement limit."""
     cfg = default_config(phase)
-    assert cfg.force_cap == FORCE_CAP
-    assert cfg.fingertip_weight == FINGERTIP_WEIGHT
-    assert cfg.distance_clip == DISTANCE_CLIP
-    assert cfg.displacement_limit == DISPLACEMENT_LIMIT
+    assert cfg.reward.force_cap == FORCE_CAP
+    assert cfg.reward.fingertip_weight == FINGERTIP_WEIGHT
+    assert cfg.reward.distance_clip == DISTANCE_CLIP
+    assert cfg.episode.displacement_limit == DISPLACEMENT_LIMIT
 
 
 def check_step_reward(run: dict, phase: str = "free") -> None:
@@ -332,7 +332,7 @@ def test_object_velocity_penalties_saturate_at_their_caps():
     def terms(vel, speed_cap, spin_cap):
         c = default_config("free")
         with c.unlocked():
-            c.object_speed_cap, c.object_spin_cap = speed_cap, spin_cap
+            c.reward.object_speed_cap, c.reward.object_spin_cap = speed_cap, spin_cap
         f = features(genv, object_vel=vel)
         t = reward_terms(f, genv._object.mass, tip, c, jnp.zeros(()), jnp.zeros(3))
         return float(t["object_velocity"]), float(t["object_spin"])
@@ -414,12 +414,16 @@ def _rodrigues(v: np.ndarray) -> np.ndarray:
 
 def check_guidance(run: dict) -> None:
     """Sec. 3 "Objective-driven hand guidance": the wrist PD bias is the difference between the
-    target and the current midpoint (translation; ours step-limited to ``guidance_pos_step``)
+    target and the current midpoint (translation; ours step-limited to ``guidance.pos_step``)
     and a rotation toward the target heading and roll (ours step-limited to
-    ``guidance_rot_step``). Checked on world 0's readout at reset with goals off the hand."""
-    g = env_with(spec_env()[1].config)
-    cfg = g.config
-    guide = jax.jit(lambda r, m, goal: g._guidance(r, m, goal))  # traced now: sees a patch
+    ``guidance.rot_step``). Checked on world 0's readout at reset with goals off the hand."""
+    cfg = spec_env()[1].config
+    steps = cfg.guidance.pos_step, cfg.guidance.rot_step
+
+    def guide(r, mid, goal):  # traced now: sees a patch
+        return guidance.wrist_guidance(r.wrist_mat, r.hinge_axes, mid, goal, *steps)
+
+    guide = jax.jit(guide)
     r = jax.tree.map(jnp.asarray, run["readout0"])
     mid = r.midpoint_sites.mean(0)
     frame = np.asarray(r.wrist_mat, np.float64)
@@ -430,11 +434,11 @@ def check_guidance(run: dict) -> None:
         goal = obj._replace(midpoint=mid + jnp.asarray(offset, jnp.float32))
         bias = np.asarray(guide(r, mid, goal))
         d = np.asarray(goal.midpoint - mid, np.float64)
-        if np.linalg.norm(d) <= cfg.guidance_pos_step:
+        if np.linalg.norm(d) <= cfg.guidance.pos_step:
             np.testing.assert_allclose(bias[:3], d, atol=1e-5)
         else:
             np.testing.assert_allclose(
-                bias[:3], d / np.linalg.norm(d) * cfg.guidance_pos_step, atol=1e-5
+                bias[:3], d / np.linalg.norm(d) * cfg.guidance.pos_step, atol=1e-5
             )
     # Rotation: heading tilted by 0.3 rad, roll by 0.25: the hinges' bias turns the hand frame
     # toward the target, by the step limit.
@@ -458,9 +462,9 @@ def check_guidance(run: dict) -> None:
 
     before, after = angle(frame, goal_frame), angle(turned, goal_frame)
     step = np.linalg.norm(bias[3:])
-    assert step == pytest.approx(cfg.guidance_rot_step, rel=1e-3), step
+    assert step == pytest.approx(cfg.guidance.rot_step, rel=1e-3), step
     # (The step limit is on the hinge angles; the Euler chain's axes are not orthonormal.)
-    assert before - after > 0.5 * cfg.guidance_rot_step, (before, after)
+    assert before - after > 0.5 * cfg.guidance.rot_step, (before, after)
     assert np.arccos(np.clip(turned[:, 0] @ heading, -1, 1)) < np.arccos(frame[:, 0] @ heading)
 
 

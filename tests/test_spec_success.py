@@ -86,7 +86,7 @@ def test_success_thresholds_are_10_cm():
     """FACTS.md / paper sec. 4.1: 10 cm lift, 10 cm midpoint, in both phases."""
     for phase in ("fixed", "free"):
         cfg = default_config(phase)
-        assert cfg.success_lift == SUCCESS_LIFT and cfg.success_midpoint == SUCCESS_MIDPOINT
+        assert cfg.success.lift == SUCCESS_LIFT and cfg.success.midpoint == SUCCESS_MIDPOINT
 
 
 def test_a_native_step_with_the_object_raised_and_held_succeeds():

@@ -13,7 +13,7 @@ from brax.envs.base import Env, State
 from brax.training.acme import running_statistics
 from helpers import box_asset
 
-from graspxl_jax.env import REWARD_SCALES
+from graspxl_jax.env import REWARD_SCALES, episode_steps
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.train import (
     apply_overrides,
@@ -27,7 +27,6 @@ from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import device_put_replicated
 from graspxl_jax.train.config import evaluates, steps_per_update
 from graspxl_jax.train.run import COMPILE_S, CompileClock, out_of_time
-from graspxl_jax.train.wrappers import episode_length
 
 pytestmark = pytest.mark.xdist_group("train")
 
@@ -66,11 +65,12 @@ def test_curriculum_switches_phase_and_weights():
     assert free.reward.scales.object_velocity < fixed.reward.scales.object_velocity == 0
     assert free.reward.scales.object_spin < fixed.reward.scales.object_spin == 0
     # Phase `free` trains with the lift it is evaluated on; phase `fixed` has none.
-    assert episode_length(fixed) == fixed.grasp_steps + fixed.hold_steps
-    assert episode_length(free) == free.grasp_steps + free.hold_steps + 50 == 180
+    assert episode_steps(fixed) == fixed.episode.grasp_steps + fixed.episode.hold_steps
+    assert episode_steps(free) == episode_steps(fixed, with_lift=True) == 100 + 30 + 50
     # Env overrides reach both phases; reward overrides only their phase.
-    apply_overrides(cfg, ["env.grasp_steps=7", "reward.free.midpoint=-3"])
-    assert env_config(cfg, "fixed").grasp_steps == env_config(cfg, "free").grasp_steps == 7
+    apply_overrides(cfg, ["env.episode.grasp_steps=7", "reward.free.midpoint=-3"])
+    assert env_config(cfg, "fixed").episode.grasp_steps == 7
+    assert env_config(cfg, "free").episode.grasp_steps == 7
     assert env_config(cfg, "free").reward.scales.midpoint == -3
     assert env_config(cfg, "fixed").reward.scales.midpoint == REWARD_SCALES["fixed"]["midpoint"]
 
@@ -337,15 +337,15 @@ def test_runs_made_before_a_config_key_existed_resume():
     del legacy["config"]["network"]["policy_output_scale"]
     for scales in legacy["config"]["reward"].values():
         del scales["object_spin"]
-    del legacy["config"]["env"]["impratio"]
-    del legacy["config"]["env"]["finger_guidance"]
-    del legacy["config"]["env"]["wrist_action_frame"]
+    del legacy["config"]["env"]["physics"]["impratio"]
+    del legacy["config"]["env"]["guidance"]["fingers"]
+    del legacy["config"]["env"]["action"]["wrist_frame"]
     back = config_from_dict(legacy["config"])
     assert back.network.obs_clip == 0.0
     assert back.network.policy_output_scale == 1.0 != cfg.network.policy_output_scale
-    assert back.env.impratio == 1.0 != cfg.env.impratio
-    assert not back.env.finger_guidance and cfg.env.finger_guidance
-    assert back.env.wrist_action_frame == "world" != cfg.env.wrist_action_frame
+    assert back.env.physics.impratio == 1.0 != cfg.env.physics.impratio
+    assert not back.env.guidance.fingers and cfg.env.guidance.fingers
+    assert back.env.action.wrist_frame == "world" != cfg.env.action.wrist_frame
     assert back.reward.free.object_spin == back.reward.free.object_velocity == -1.5
     assert any("obs_clip" in d for d in resume_diffs(legacy, identity))
     newer = copy.deepcopy(identity)

@@ -97,13 +97,13 @@ LEARNING = [
     "ppo.reward_scaling=1.0",
     "network.policy_hidden_layer_sizes=(32,32)",
     "network.value_hidden_layer_sizes=(32,32)",
-    "env.guidance=False",
-    "env.finger_guidance=False",
-    "env.start_distance=0.04",
-    "env.action_std_finger=0.1",
-    "env.action_std_wrist=0.0",
-    "env.grasp_steps=12",
-    "env.hold_steps=0",
+    "env.guidance.wrist=False",
+    "env.guidance.fingers=False",
+    "env.episode.start_distance=0.04",
+    "env.action.finger_std=0.1",
+    "env.action.wrist_std=0.0",
+    "env.episode.grasp_steps=12",
+    "env.episode.hold_steps=0",
 ]
 
 

@@ -35,8 +35,8 @@ TINY = [
     "ppo.num_updates_per_batch=1",
     "network.policy_hidden_layer_sizes=(16,)",
     "network.value_hidden_layer_sizes=(16,)",
-    "env.grasp_steps=4",
-    "env.hold_steps=2",
+    "env.episode.grasp_steps=4",
+    "env.episode.hold_steps=2",
 ]
 
 

@@ -7,18 +7,18 @@ from ._common import PARTNET, SETS, SHAPENET, paper, training
 ABLATIONS = {  # key: (label, train overrides, paper PartNet, paper ShapeNet, note)
     "no-guidance": (
         "w/o Guidance",
-        ("env.guidance=False",),
+        ("env.guidance.wrist=False",),
         paper(90.0, 3.22, 0.394, 0.425, 82.2),
         paper(68.5, 3.74, 0.455, 0.528),
-        "no wrist guidance in training and evaluation (env.guidance=False)",
+        "no wrist guidance in training and evaluation (env.guidance.wrist=False)",
     ),
     "no-distance": (
         "w/o Distance",
-        ("env.distance_features=False",),
+        ("env.observation.distance_features=False",),
         paper(81.6, 2.90, 0.419, 0.475, 84.2),
         paper(70.7, 3.34, 0.467, 0.510),
-        "nearest-point vectors zeroed in the observation (env.distance_features=False); the "
-        "reward's distance terms stay",
+        "nearest-point vectors zeroed in the observation "
+        "(env.observation.distance_features=False); the reward's distance terms stay",
     ),
     "no-curriculum": (
         "w/o Curriculum",

@@ -88,7 +88,8 @@ def add_progress_argument(p: argparse.ArgumentParser, help: str = "no progress b
 
 
 def add_set_argument(
-    p: argparse.ArgumentParser, help: str | None = "env config overrides, e.g. grasp_steps=50"
+    p: argparse.ArgumentParser,
+    help: str | None = "env config overrides, e.g. episode.grasp_steps=50",
 ) -> None:
     """Add ``--set KEY=VALUE ...`` (repeatable; config overrides, `train.apply_overrides`)."""
     p.add_argument("--set", nargs="+", action="extend", default=[], metavar="KEY=VALUE", help=help)

@@ -82,7 +82,7 @@ class ControllerChoice:
         if self.policy is not None:
             return self.policy.env_config(lift_steps)
         cfg = default_config("free")
-        cfg.lift_steps = lift_steps
+        cfg.episode.lift_steps = lift_steps
         return pd_env_config(cfg) if self.kind == PD else cfg
 
     def scene_config(self, **changes) -> SceneConfig:

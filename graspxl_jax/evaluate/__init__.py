@@ -5,7 +5,7 @@ same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> ac
 controllers live in `graspxl_jax.control`).
 """
 
-from graspxl_jax.env.grasp_env import closed_pose, grasp_targets
+from graspxl_jax.env.poses import closed_pose, grasp_targets
 from graspxl_jax.evaluate.metrics import (
     ERROR_KEYS,
     OUTCOMES,

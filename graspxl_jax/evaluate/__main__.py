@@ -133,9 +133,9 @@ def run(args) -> dict:
         per_object=args.per_object,
         objectives_file=args.objectives,
         phase=cfg.phase,
-        grasp_steps=cfg.grasp_steps,
-        hold_steps=cfg.hold_steps,
-        lift_steps=cfg.lift_steps,
+        grasp_steps=cfg.episode.grasp_steps,
+        hold_steps=cfg.episode.hold_steps,
+        lift_steps=cfg.episode.lift_steps,
         overrides=list(args.set),
         backend=result["backend"],
     )

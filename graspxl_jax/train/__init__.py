@@ -12,7 +12,7 @@ from graspxl_jax.train.config import (
     train_config,
 )
 from graspxl_jax.train.run import DEFAULT_OBJECTS, load_objects, train
-from graspxl_jax.train.wrappers import AutoResetInfo, episode_length, wrap_for_training
+from graspxl_jax.train.wrappers import AutoResetInfo, wrap_for_training
 
 __all__ = [
     "DEFAULT_OBJECTS",
@@ -21,7 +21,6 @@ __all__ = [
     "apply_overrides",
     "config_from_dict",
     "env_config",
-    "episode_length",
     "load_objects",
     "plan_chunks",
     "train",

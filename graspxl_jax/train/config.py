@@ -15,7 +15,14 @@ from collections.abc import Iterable
 
 from ml_collections import config_dict
 
-from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config, set_phase
+from graspxl_jax.env.config import (
+    PHASES,
+    REWARD_SCALES,
+    default_config,
+    migrate,
+    renamed_key,
+    set_phase,
+)
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.scene.build import SceneConfig
 
@@ -86,8 +93,8 @@ def train_config(hand: str) -> config_dict.ConfigDict:
     cfg.network.policy_init_std = None
 
     env = default_config("fixed").to_dict()
-    del env["phase"], env["reward"]
-    env["lift_steps"] = 50  # phase `free` trains the lift it is evaluated on
+    del env["phase"], env["reward"]["scales"]
+    env["episode"]["lift_steps"] = 50  # phase `free` trains the lift it is evaluated on
     cfg.env = config_dict.ConfigDict(env)
     cfg.reward = config_dict.ConfigDict({ph: dict(REWARD_SCALES[ph]) for ph in PHASES})
     # Stored with the run, so evaluation and rollouts of its policy restore the physics it
@@ -129,13 +136,16 @@ def apply_overrides(cfg: config_dict.ConfigDict, items: Iterable[str]) -> config
     """Apply ``key.sub=value`` overrides in place (type-checked by the ConfigDict).
 
     Raises:
-      GraspXLError: a malformed item, an unknown key, or a value of the wrong type.
+      GraspXLError: a malformed item, an unknown key (naming the grouped key where it is one
+        of the env config's flat layout, `graspxl_jax.env.config.FLAT_KEYS`), or a value of
+        the wrong type.
     """
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise GraspXLError(f"override {item!r} is not of the form key=value")
-        *parents, leaf = key.strip().split(".")
+        key = key.strip()
+        *parents, leaf = key.split(".")
         node = cfg
         try:
             for part in parents:
@@ -145,12 +155,22 @@ def apply_overrides(cfg: config_dict.ConfigDict, items: Iterable[str]) -> config
             value = _parse_value(text)
             if isinstance(value, list):
                 value = tuple(value)
+            if isinstance(node[leaf], config_dict.ConfigDict) and not isinstance(value, dict):
+                raise TypeError(f"{key!r} is a group of settings, not one")
             node[leaf] = value
         except KeyError:
-            raise GraspXLError(f"override {item!r}: unknown key {key!r}") from None
+            hint = _renamed_hint(cfg, key)
+            raise GraspXLError(f"override {item!r}: unknown key {key!r}{hint}") from None
         except TypeError as e:
-            raise GraspXLError(f"override {item!r}: {e}") from None
+            raise GraspXLError(f"override {item!r}: {e}{_renamed_hint(cfg, key)}") from None
     return cfg
+
+
+def _renamed_hint(cfg: config_dict.ConfigDict, key: str) -> str:
+    """Where the env config's flat-layout ``key`` lives now, as the end of an error message
+    (a training config's bare env key gets its ``env.`` prefix); empty for other keys."""
+    new = renamed_key(key if "env" not in cfg or key.startswith("env.") else f"env.{key}")
+    return f"; the env settings are grouped now: use {new!r}" if new else ""
 
 
 def env_config(cfg: config_dict.ConfigDict, phase: str) -> config_dict.ConfigDict:
@@ -264,15 +284,18 @@ def _with_legacy_values(stored: dict) -> dict:
     made before them: no observation clip, Brax's policy init, the spin penalty that
     ``object_velocity`` then included (their episodes had no lift, so its linear part is
     unchanged), MuJoCo's default contact ``impratio`` of 1, no finger guidance,
-    world-frame wrist residuals and no guidance press."""
+    world-frame wrist residuals and no guidance press. A flat env config (runs made before
+    its groups) is migrated first (`graspxl_jax.env.config.migrate`)."""
     if "network" in stored:
         stored["network"].setdefault("obs_clip", 0.0)
         stored["network"].setdefault("policy_output_scale", 1.0)
     if "env" in stored:
-        stored["env"].setdefault("impratio", 1.0)
-        stored["env"].setdefault("finger_guidance", False)
-        stored["env"].setdefault("wrist_action_frame", "world")
-        stored["env"].setdefault("guidance_press", 0.0)
+        env = stored["env"] = migrate(stored["env"])
+        legacy = {"physics.impratio": 1.0, "guidance.fingers": False}
+        legacy.update({"action.wrist_frame": "world", "guidance.press": 0.0})
+        for key, value in legacy.items():
+            group, leaf = key.split(".")
+            env.setdefault(group, {}).setdefault(leaf, value)
     for scales in stored.get("reward", {}).values():
         if "object_velocity" in scales:
             scales.setdefault("object_spin", scales["object_velocity"])

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import jax
 from brax.training.agents.ppo import train as ppo
 
-from graspxl_jax.env import make_batched_env
+from graspxl_jax.env import episode_steps, make_batched_env
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
@@ -36,7 +36,7 @@ from graspxl_jax.train.config import (
     scene_config,
 )
 from graspxl_jax.train.log import RunLogger
-from graspxl_jax.train.wrappers import episode_length, wrap_for_training
+from graspxl_jax.train.wrappers import wrap_for_training
 
 # One seed of each procedural family of the train split.
 DEFAULT_OBJECTS = tuple(
@@ -306,7 +306,7 @@ def train(
             _, params, metrics = ppo.train(
                 environment=env,
                 num_timesteps=chunk.steps,
-                episode_length=episode_length(env_cfg),
+                episode_length=episode_steps(env_cfg),
                 seed=cfg.seed + chunk.index,
                 restore_params=params,
                 save_checkpoint_path=str(tmp),

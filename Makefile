@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 HAND ?= mano
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: setup test test-slow test-all lint format bench-objects
+.PHONY: setup test test-slow test-all lint format bench bench-objects
 
 setup: $(STAMP)
 
@@ -42,15 +42,19 @@ test-slow: setup
 test-all: test test-slow
 
 lint: setup
-	$(BIN)/ruff check graspxl_jax tests bench
-	$(BIN)/ruff format --check graspxl_jax tests bench
+	$(BIN)/ruff check graspxl_jax tests experiments
+	$(BIN)/ruff format --check graspxl_jax tests experiments
 
 format: setup
-	$(BIN)/ruff format graspxl_jax tests bench
-	$(BIN)/ruff check --fix graspxl_jax tests bench
+	$(BIN)/ruff format graspxl_jax tests experiments
+	$(BIN)/ruff check --fix graspxl_jax tests experiments
+
+# Every benchmark is `python -m graspxl_jax.bench <command>` (docs/benchmarks.md). `make bench`:
+# the env step and the generator on this machine's default backend (native MuJoCo on a CPU).
+bench: bench-env bench-generate
 
 bench-objects: setup
-	$(BIN)/python bench/objects.py
+	$(BIN)/python -m graspxl_jax.bench objects
 
 .PHONY: train plot
 RUN ?=
@@ -118,7 +122,7 @@ PREPARE ?= 16
 # Full 180-step sequences/s (JSON on stdout) and Ray preprocessing objects/min on this machine.
 # On one GPU: make bench-generate HAND=mano GEN_BATCH="4096 8192" PREPARE=0
 bench-generate: setup
-	$(BIN)/python -m graspxl_jax.generate bench --hand $(HAND) --batch $(GEN_BATCH) --prepare $(PREPARE)
+	$(BIN)/python -m graspxl_jax.bench generate --hand $(HAND) --batch $(GEN_BATCH) --prepare $(PREPARE)
 
 .PHONY: experiment
 NAME ?=

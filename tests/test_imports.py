@@ -2,10 +2,10 @@
 subpackage's private names or ``__main__``, and nothing imports a layer above its own.
 
 The layers, lowest first (`LAYERS`): shared helpers, objects, hands, scene, physics, env, the
-CLI helper, training (and the env benchmarks), controllers, evaluation, rollouts, dataset
-generation and experiments, the app. A module may import its own layer and those below it,
-lazily (inside a function) or not. The one exception: a package's ``__main__`` may use the CLI
-helper (`graspxl_jax.cli`) whatever its layer.
+CLI helper, training, controllers, evaluation, rollouts, dataset generation and experiments,
+the app and the benchmarks (which time all of them). A module may import its own layer and
+those below it, lazily (inside a function) or not. The one exception: a package's ``__main__``
+may use the CLI helper (`graspxl_jax.cli`) whatever its layer.
 """
 
 from __future__ import annotations
@@ -25,12 +25,12 @@ LAYERS = (
     ("physics",),
     ("env",),
     ("cli",),
-    ("train", "bench"),
+    ("train",),
     ("control",),
     ("evaluate",),
     ("rollout",),
     ("generate", "experiment"),
-    ("app",),
+    ("app", "bench"),
 )
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
 

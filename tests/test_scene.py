@@ -418,7 +418,7 @@ def test_solver_and_bench_overrides(scene):
 
 
 def test_generator_bench_refuses_a_bad_scene_override(capsys):
-    from graspxl_jax.generate.bench import main
+    from graspxl_jax.bench.generate import main
 
     assert main(["--scene", "iterations=two", "--batch", "1"]) == 2
     out = capsys.readouterr()

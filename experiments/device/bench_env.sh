@@ -16,7 +16,7 @@ env_run() {
 }
 gen_run() {
   local name=$1; shift
-  ( timeout "$LIMIT" python3 -m graspxl_jax.generate bench --timing-lock $lock "$@" \
+  ( timeout "$LIMIT" python3 -m graspxl_jax.bench generate --timing-lock $lock "$@" \
       > "/tmp/bench.gen-$name.json" 2> "/tmp/bench.gen-$name.err"
     python3 -c 'import json,sys; print(json.dumps(json.load(open(sys.argv[1]))))' \
       "/tmp/bench.gen-$name.json" >> "$OUT/bench_generate.jsonl" 2>/dev/null ) &

@@ -2,7 +2,7 @@
 # Which solver settings make the mano step faster on the GPU: the env benchmark at batch 8192,
 # K = 16, once per variant below, every variant compiling in its own process side by side and
 # timing alone under one lock (see bench_env.sh), optionally the kernel profile with each
-# top kernel's fused HLO (bench/profile_env.py). One JSON line per variant in $OUT/sweep_env.jsonl
+# top kernel's fused HLO (python -m graspxl_jax.bench profile). One JSON line per variant in $OUT/sweep_env.jsonl
 # (its "scene" and "matmul_precision" fields say which), the generator's sequences/s at the
 # defaults and with the combined variant in $OUT/sweep_generate.jsonl, with PROFILE=1 the profile in $OUT/profile.txt.
 # Usage (device): [LIMIT=seconds] [HAND=mano] [PROFILE=1] experiments/device/sweep_env.sh
@@ -31,7 +31,7 @@ gen_variant() {  # gen_variant NAME PRECISION [SceneConfig KEY=VALUE ...]: the g
 }
 gen_variant baseline highest
 gen_variant newton2-high high iterations=2 ls_iterations=4
-[ -n "$PROFILE" ] && ( timeout "$LIMIT" python3 bench/profile_env.py --hand "$HAND" --objects 16 --batch 8192 \
+[ -n "$PROFILE" ] && ( timeout "$LIMIT" python3 -m graspxl_jax.bench profile --hand "$HAND" --objects 16 --batch 8192 \
     --steps 5 --top 30 --hlo 6 --timing-lock $lock > "$OUT/profile.txt" 2> /tmp/sweep.profile.err ) &
 wait
 for f in /tmp/sweep.*.err; do echo "== $f"; grep -v warp "$f" | tail -3; done > "$OUT/sweep_env.log"

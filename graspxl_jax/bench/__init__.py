@@ -1,1 +1,2 @@
-"""Benchmarks: ``python -m graspxl_jax.bench env ...`` (results go in docs/benchmarks.md)."""
+"""Benchmarks: ``python -m graspxl_jax.bench {env,generate,objects,clearance,profile} ...``
+(results go in docs/benchmarks.md)."""

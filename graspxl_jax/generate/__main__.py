@@ -8,7 +8,7 @@ command resumes. Several hosts: the same command on each with ``--coordinator HO
 --num-processes P --process-id I`` (``jax.distributed``).
 
 Also ``python -m graspxl_jax.generate merge OUT`` (rebuild index.jsonl and failures.json from
-the shards) and ``python -m graspxl_jax.generate bench ...`` (see `graspxl_jax.generate.bench`).
+the shards). Its benchmark: ``python -m graspxl_jax.bench generate`` (`graspxl_jax.bench.generate`).
 """
 
 from __future__ import annotations
@@ -213,10 +213,6 @@ def merge_main(argv: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status (2 on bad arguments or a GraspXLError)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["bench"]:
-        from graspxl_jax.generate.bench import main as bench_main
-
-        return bench_main(argv[1:])
     if argv[:1] == ["merge"]:
         return merge_main(argv[1:])
     args = build_parser().parse_args(argv)

@@ -23,8 +23,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from graspxl_jax.bench.env import synthetic_assets
 from graspxl_jax.env import WorldBatch
+from graspxl_jax.objects.synthetic import synthetic_assets
 from graspxl_jax.scene.batch import build_object_batch, unread_static_fields
 from graspxl_jax.scene.build import Scene
 

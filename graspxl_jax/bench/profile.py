@@ -5,7 +5,7 @@ Builds `graspxl_jax.bench.env.bench_env` (synthetic K-object assets), compiles i
 JSON) and prints the device kernels grouped by name, largest total first, with their share of
 the summed kernel time and their call counts (GPU traces; a CPU trace has no device kernels).
 
-    python bench/profile_env.py --hand mano --objects 16 --batch 8192 [--top 40] [--out DIR]
+    python -m graspxl_jax.bench profile --hand mano --objects 16 --batch 8192 [--top 40] [--out DIR]
         [--scene KEY=VALUE ...] [--hlo N] [--timing-lock FILE]
 
 ``--hlo N`` also prints, for the N largest fusion kernels, the fusion's line of the optimized HLO
@@ -80,7 +80,9 @@ def fusion_hlo(hlo: str, kernel: str, lines: int = 12) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="python -m graspxl_jax.bench profile", description=__doc__.splitlines()[0]
+    )
     p.add_argument("--hand", default="mano")
     p.add_argument("--objects", type=int, default=16)
     p.add_argument("--batch", type=int, default=8192)
@@ -121,7 +123,3 @@ def main(argv=None) -> int:
         for name in fusions:
             print(f"\n== {name}\n{fusion_hlo(hlo, name) or '(not found in the optimized HLO)'}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -6,7 +6,7 @@ update mean more updates, and a fixed rate may move further per update. This run
 learning test's task (tiny two-finger hand, reach the midpoint: tests/test_train_learning.py)
 for each setting and prints the final eval reward (untrained: about -0.19).
 
-    python bench/ppo_iterations.py [--steps 46080] [--trajectories 64 256]
+    python experiments/ppo_iterations.py [--steps 46080] [--trajectories 64 256]
         [--schedules ADAPTIVE_KL:5e-4 None:3e-4]
 
 (2 CPU cores: about 2 minutes per setting and 46k steps.)

@@ -1,13 +1,14 @@
 """Generation benchmark: full sequences per second on the local devices, objects per minute of
 preprocessing with Ray; JSON on stdout.
 
-``python -m graspxl_jax.generate bench --hand mano --batch 4096 8192 [--repeats 2]
+``python -m graspxl_jax.bench generate --hand mano --batch 4096 8192 [--repeats 2]
 [--objects 16] [--pieces 4] [--prepare N [--jobs J]]``
 
 Rollout: the generator's own device program (`graspxl_jax.generate.program`, world axis
 sharded over every local device) with the PD baseline, ``grasp + hold + lift`` control steps
 (100 + 30 + 50 by default, success computed), every frame field a shard stores copied to the
-host. Objects are `graspxl_jax.bench.env.synthetic_assets` (no coacd, no files, no network).
+host. Objects are `graspxl_jax.objects.synthetic.synthetic_assets` (no coacd, no files, no
+network).
 The first run of a batch size includes the compile (``first_s``); sequences/s is the batch
 over the median of ``--repeats`` further runs. Preprocessing (``--prepare N``): N procedural
 objects through `run_prepare` on a private local Ray without cache.
@@ -51,13 +52,14 @@ def rollout_bench(
     """
     import numpy as np
 
-    from graspxl_jax.bench.env import exclusive, scene_config, synthetic_assets
+    from graspxl_jax.bench.env import exclusive, scene_config
     from graspxl_jax.control import pd_controller, pd_env_config
     from graspxl_jax.env import default_config, episode_steps, make_batched_env
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
     from graspxl_jax.generate.program import Program, padded_worlds, world_mesh
     from graspxl_jax.hands import resolve_hand
+    from graspxl_jax.objects.synthetic import synthetic_assets
     from graspxl_jax.scene.build import build_scene
 
     hand = resolve_hand(hand_name)
@@ -140,7 +142,7 @@ def prepare_bench(n: int, jobs: int) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.generate bench",
+        prog="python -m graspxl_jax.bench generate",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -4,7 +4,7 @@ Runs `run_prepare` (the CLI's engine, no cache, one worker per core) on the pybu
 URDFs and the Google Scanned Objects under ``../shared/objects``, writes the
 "## Objects preprocessing" section of ``docs/benchmarks.md`` and ``docs/img/objects.png``.
 
-    python bench/objects.py [--limit N] [--jobs N]
+    python -m graspxl_jax.bench objects [--limit N] [--jobs N]
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from graspxl_jax.objects import ObjectConfig, expand_sources, prepare, run_prepa
 from graspxl_jax.objects.decompose import coacd_params
 from graspxl_jax.objects.plot import plot_assets
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]  # the checkout
 SHARED = ROOT.parent / "shared" / "objects"
 DATASETS = {"pybullet random_urdfs": SHARED / "pybullet_random_urdfs", "gso": SHARED / "gso"}
 HEADING = "## Objects preprocessing"
@@ -66,7 +66,7 @@ def section(rows: dict, jobs: int, load: tuple[float, float]) -> str:
         "",
         f"Date: {datetime.date(2026, 12, 12)}. Machine: 2-core CPU dev machine "
         f"({platform.processor() or platform.machine()}, shared with other jobs: load average "
-        f"{load[0]:.1f} at start, {load[1]:.1f} at end). `python bench/objects.py` "
+        f"{load[0]:.1f} at start, {load[1]:.1f} at end). `python -m graspxl_jax.bench objects` "
         f"(`make bench-objects`), {jobs} worker processes, no cache, default budget "
         f"P={config.max_pieces} pieces, V={config.max_hull_vertices} hull vertices.",
         "",
@@ -104,12 +104,14 @@ def write_section(text: str, path: pathlib.Path) -> None:
     path.write_text(old.rstrip("\n") + "\n\n" + text)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m graspxl_jax.bench objects", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--limit", type=int, default=None, help="objects per dataset")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--no-figure", action="store_true")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     load_start = os.getloadavg()[0]
     rows = {}
     for name, folder in DATASETS.items():
@@ -123,7 +125,4 @@ def main() -> None:
         (ROOT / "docs" / "img").mkdir(parents=True, exist_ok=True)
         assets = [prepare(src, graspable=sel) for src, sel in FIGURE]
         plot_assets(assets, ROOT / "docs" / "img" / "objects.png")
-
-
-if __name__ == "__main__":
-    main()
+    return 0

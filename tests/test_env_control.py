@@ -1,5 +1,5 @@
 """The control scheme (tiny hand, CPU): a constant residual action offsets the wrist's PD
-target by ``action x action_std_wrist`` on top of the guidance, once per step; it never
+target by ``action x action.wrist_std`` on top of the guidance, once per step; it never
 accumulates into a velocity command that outruns the guidance. The fingers' targets are the
 finger guidance's reference (closing once the hand arrives) plus the accumulated residual.
 The control law does not depend on the physics: these run on the native backend."""
@@ -56,9 +56,9 @@ def free_air_run():
 
 @pytest.mark.xdist_group("env-control-free-air")  # the fixture compiles once
 def test_a_constant_wrist_action_offsets_where_the_midpoint_settles(free_air_run):
-    """Zero actions settle `guidance_press` (15 mm) past the target along the palm normal; a
+    """Zero actions settle `guidance.press` (15 mm) past the target along the palm normal; a
     full backward action on the slides (hand frame: -x, against the palm normal) offsets that
-    by `action_std_wrist` (5 mm), to 10 mm past it."""
+    by `action.wrist_std` (5 mm), to 10 mm past it."""
     cfg, _, err, *_ = free_air_run
     assert cfg.guidance.press > cfg.action.wrist_std > 0
     err = err[:, :2]  # (STEPS, 2): worlds 0 and 1
@@ -76,7 +76,7 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     """World 0 acts 0 on the fingers: closing starts when the midpoint comes within
     `close_distance` (before `close_latest`), the reference moves `finger_guidance_step` per
     step and the targets end at the closed pose. World 2 opens at full action for the first
-    10 steps, then acts 0: its targets end that residual (10 x action_std_finger) short of the
+    10 steps, then acts 0: its targets end that residual (10 x action.finger_std) short of the
     closed pose. (Off: the lift test.)"""
     cfg, scene, _, closing, targets, flag = free_air_run
     n = cfg.episode.grasp_steps

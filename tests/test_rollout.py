@@ -279,8 +279,10 @@ def test_build_gives_each_kind_its_config_and_description():
     pd, guidance = control.build("pd", "mano"), control.build("guidance", "mano")
     assert pd.describe()["controller"] == "pd" and "closure" in pd.describe()["baseline"]
     assert guidance.describe() == dict(controller="guidance") and guidance.baseline is None
-    assert not pd.env_config().finger_guidance and guidance.env_config().finger_guidance
-    assert pd.env_config().lift_steps == control.LIFT_STEPS and pd.env_config().phase == "free"
+    assert not pd.env_config().guidance.fingers and guidance.env_config().guidance.fingers
+    assert (
+        pd.env_config().episode.lift_steps == control.LIFT_STEPS and pd.env_config().phase == "free"
+    )
     assert pd.scene_config(n_pieces=3).n_pieces == 3
     assert pd.scene_config().object_friction == 3.0
     with pytest.raises(GraspXLError, match="no_such_setting"):

@@ -24,9 +24,8 @@ OBJECTS = [
     "native against native at impratio 10.001: 98 %, so the backends' physics differ (issue 31)",
 )
 def test_pd_outcomes_agree_across_backends():
-    from graspxl_jax.control import PDBaseline, pd_controller, pd_env_config
+    from graspxl_jax.control import LIFT_STEPS, PDBaseline, pd_controller, pd_env_config
     from graspxl_jax.env import default_config
-    from graspxl_jax.evaluate.__main__ import LIFT_STEPS
     from graspxl_jax.evaluate.protocol import evaluate
     from graspxl_jax.hands import hand_spec
     from graspxl_jax.objects import prepare

@@ -127,3 +127,13 @@ def test_renamed_key_only_for_flat_env_keys():
     with pytest.raises(GraspXLError, match="unknown key") as e:
         apply_overrides(default_config(), ["episode.nonsense=1"])
     assert "grouped" not in str(e.value)
+
+
+def test_migrate_leaves_its_input_alone():
+    """A stored config holding one group and flat keys of the same group (half-migrated by
+    hand): the result has both, and the caller's dicts are not written into."""
+    stored = {"guidance": {"press": 0.01}, "closure": 0.7}
+    before = copy.deepcopy(stored)
+    out = migrate(stored)
+    assert out["guidance"] == {"press": 0.01, "closure": 0.7}
+    assert stored == before

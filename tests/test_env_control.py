@@ -74,7 +74,7 @@ def test_the_finger_guidance_closes_once_the_hand_arrives_and_keeps_the_residual
     free_air_run,
 ):
     """World 0 acts 0 on the fingers: closing starts when the midpoint comes within
-    `close_distance` (before `close_latest`), the reference moves `finger_guidance_step` per
+    `close_distance` (before `close_latest`), the reference moves `guidance.finger_step` per
     step and the targets end at the closed pose. World 2 opens at full action for the first
     10 steps, then acts 0: its targets end that residual (10 x action.finger_std) short of the
     closed pose. (Off: the lift test.)"""

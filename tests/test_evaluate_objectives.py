@@ -225,7 +225,8 @@ def test_load_policy_restores_params_and_acts(tmp_path):
     assert policy.hand == "mano" and policy.observation_size == 5
     for got, want in zip(jax.tree.leaves(policy.params), jax.tree.leaves(params), strict=True):
         np.testing.assert_allclose(got, want)
-    assert policy.env_config().phase == "free" and policy.env_config().episode.lift_steps == 50
+    cfg = policy.env_config(50)
+    assert cfg.phase == "free" and cfg.episode.lift_steps == 50
     act = policy_controller(policy)(types.SimpleNamespace(obs=np.ones((2, 5), np.float32)))
     assert act.shape == (2, 3) and np.all(np.abs(act) <= 1.0)
 
@@ -272,3 +273,19 @@ def test_pd_controller_closes_near_the_target_or_late():
     np.testing.assert_allclose(action[:, slides], 0.4 * heading, atol=1e-4)
     hinges = list(scene.index.wrist_actuator_ids[3:])
     assert np.all(action[:, hinges] == 0)
+
+
+def test_evaluate_policy_shipped_and_pd_are_what_they_say(capsys, monkeypatch, tmp_path):
+    """``--policy shipped`` is the hand's shipped policy or an error, never the PD fallback the
+    rollout CLIs take; ``--policy pd`` points to ``--baseline pd``. Both fail before any object
+    is prepared."""
+    from graspxl_jax import control
+    from graspxl_jax.evaluate.__main__ import main
+
+    monkeypatch.setattr(control, "shipped_policy_dir", lambda hand: tmp_path / hand)
+    argv = ["--objects", "procedural:mug-0000", "--no-progress"]
+    assert main(["--policy", "shipped", "--hand", "leap", *argv]) == 2
+    err = capsys.readouterr().err
+    assert f"error: no shipped policy for 'leap' (looked in {tmp_path / 'leap'})" in err, err
+    assert main(["--policy", "pd", *argv]) == 2
+    assert "error: --policy pd: for the PD baseline use --baseline pd" in capsys.readouterr().err

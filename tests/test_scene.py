@@ -393,7 +393,7 @@ def test_object_that_does_not_fit_raises(scene, pieces, match):
 
 def test_solver_and_bench_overrides(scene):
     """`SceneConfig.solver` reaches the model; the benchmarks' KEY=VALUE overrides are typed."""
-    from graspxl_jax.bench.env import scene_config
+    from graspxl_jax.bench.env import scene_from_overrides
     from graspxl_jax.errors import GraspXLError
 
     cg = build_scene(scene.hand, scene.hand.build(), SceneConfig(n_pieces=2, solver="cg"))
@@ -409,12 +409,12 @@ def test_solver_and_bench_overrides(scene):
     assert build_scene(stiff, stiff.build(), SceneConfig(n_pieces=2)).mj_model.opt.iterations == 8
     cfg = SceneConfig(n_pieces=2, iterations=3)
     assert build_scene(stiff, stiff.build(), cfg).mj_model.opt.iterations == 3
-    cfg = scene_config(4, ["max_contact_points=32", "cone=elliptic", "iterations=16"])
+    cfg = scene_from_overrides(4, ["max_contact_points=32", "cone=elliptic", "iterations=16"])
     got = (cfg.n_pieces, cfg.max_contact_points, cfg.cone, cfg.iterations)
     assert got == (4, 32, "elliptic", 16)
     for bad in (["nope=1"], ["max_contact_points"], ["iterations=four"], ["table_half_size=1"]):
         with pytest.raises(GraspXLError):
-            scene_config(4, bad)
+            scene_from_overrides(4, bad)
 
 
 def test_generator_bench_refuses_a_bad_scene_override(capsys):

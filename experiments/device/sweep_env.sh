@@ -23,8 +23,8 @@ variant precision-high high
 variant newton2-high high iterations=2 ls_iterations=4
 gen_variant() {  # gen_variant NAME PRECISION [SceneConfig KEY=VALUE ...]: the generator's seq/s
   local name=$1 precision=$2; shift 2
-  ( JAX_DEFAULT_MATMUL_PRECISION=$precision timeout "$LIMIT" python3 -m graspxl_jax.generate \
-      bench --timing-lock $lock --hand "$HAND" --batch 8192 --pieces 8 --repeats 1 \
+  ( JAX_DEFAULT_MATMUL_PRECISION=$precision timeout "$LIMIT" python3 -m graspxl_jax.bench \
+      generate --timing-lock $lock --hand "$HAND" --batch 8192 --pieces 8 --repeats 1 \
       ${1:+--scene "$@"} > "/tmp/gen.$name.json" 2> "/tmp/sweep.gen-$name.err"
     python3 -c 'import json,sys; print(json.dumps(json.load(open(sys.argv[1]))))' \
       "/tmp/gen.$name.json" >> "$OUT/sweep_generate.jsonl" 2>/dev/null ) &

@@ -14,5 +14,6 @@ if __name__ == "__main__":
         print(f"usage: python -m graspxl_jax.bench {{{','.join(COMMANDS)}}} [options]")
         sys.exit(2)
     with contextlib.redirect_stdout(sys.stderr):  # MJX prints import notes: stdout is for JSON
+        importlib.import_module("graspxl_jax.physics")  # the parsers import it too, later
         module = importlib.import_module(f"graspxl_jax.bench.{sys.argv[1]}")
     sys.exit(module.main(sys.argv[2:]))

@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
+from graspxl_jax.env.config import default_config
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.env.poses import open_pose, wrist_pose
 from graspxl_jax.hands import resolve_hand
@@ -57,7 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("eval_json", help="an evaluate --json output")
     p.add_argument("--hand", default="mano")
-    p.add_argument("--start-distance", type=float, default=0.3, help="the env's start_distance")
+    p.add_argument(
+        "--start-distance",
+        type=float,
+        default=default_config("free").episode.start_distance,
+        help="the env's episode.start_distance (m)",
+    )
     args = p.parse_args(argv)
     objectives = json.load(open(args.eval_json))["objectives"]
     hand = resolve_hand(args.hand)

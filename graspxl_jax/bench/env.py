@@ -27,7 +27,7 @@ from graspxl_jax.provenance import machine_record
 from graspxl_jax.scene.build import SceneConfig, build_scene
 
 
-def scene_config(n_pieces: int, overrides: Sequence[str] = ()) -> SceneConfig:
+def scene_from_overrides(n_pieces: int, overrides: Sequence[str] = ()) -> SceneConfig:
     """A `SceneConfig` with P = ``n_pieces`` and ``KEY=VALUE`` overrides of its scalar fields.
 
     Values are converted to the field's type (``max_contact_points=32``, ``cone=elliptic``,
@@ -68,7 +68,7 @@ def bench_env(
     `synthetic_assets` of up to P = ``n_pieces`` pieces, ``phase`` defaults, on ``backend``
     (``threads``: the native backend's)."""
     info = hand_spec(hand)
-    scene = build_scene(info, info.build(), scene_config(n_pieces, scene_overrides))
+    scene = build_scene(info, info.build(), scene_from_overrides(n_pieces, scene_overrides))
     assets = synthetic_assets(n_objects, n_pieces)
     return make_batched_env(
         scene, assets, batch, default_config(phase), backend=backend, threads=threads
@@ -108,7 +108,7 @@ def run(
 
     ``timing_lock``: a file path; the timed part holds an exclusive lock on it, so several
     benchmark processes can compile side by side on one machine and still time one at a time.
-    ``scene_overrides``: ``KEY=VALUE`` fields of the `SceneConfig` (see `scene_config`).
+    ``scene_overrides``: ``KEY=VALUE`` fields of the `SceneConfig` (see `scene_from_overrides`).
     ``backend``, ``threads``: the physics (`graspxl_jax.physics.BACKENDS`); ``phase``: the
     env's (`fixed` holds the object: the native backend then calls rollout once per substep).
     """
@@ -263,7 +263,7 @@ def main(argv=None) -> int:
     )
     args = p.parse_args(argv)
     try:
-        scene_config(args.pieces, args.scene)
+        scene_from_overrides(args.pieces, args.scene)
     except GraspXLError as e:
         return fail(e)
     for b in args.batch:

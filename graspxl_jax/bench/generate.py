@@ -44,7 +44,8 @@ def rollout_bench(
 ) -> dict:
     """Time the generator's program on ``batch`` worlds; see the module docstring.
 
-    ``scene_overrides``: ``KEY=VALUE`` `SceneConfig` fields (`graspxl_jax.bench.env.scene_config`).
+    ``scene_overrides``: ``KEY=VALUE`` `SceneConfig` fields
+    (`graspxl_jax.bench.env.scene_from_overrides`).
 
     ``timing_lock``: a file path; the timed runs (not the first, which compiles) hold an
     exclusive lock on it, as `graspxl_jax.bench.env.run` does, so several benchmarks can
@@ -52,7 +53,7 @@ def rollout_bench(
     """
     import numpy as np
 
-    from graspxl_jax.bench.env import exclusive, scene_config
+    from graspxl_jax.bench.env import exclusive, scene_from_overrides
     from graspxl_jax.control import pd_controller, pd_env_config
     from graspxl_jax.env import default_config, episode_steps, make_batched_env
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
@@ -67,7 +68,7 @@ def rollout_bench(
     e = cfg.episode
     e.grasp_steps, e.hold_steps, e.lift_steps = steps
     n_steps = episode_steps(cfg, with_lift=True)
-    scene = build_scene(hand, hand.build(), scene_config(pieces, scene_overrides))
+    scene = build_scene(hand, hand.build(), scene_from_overrides(pieces, scene_overrides))
     mesh = world_mesh()
     n = padded_worlds(batch, mesh.size)
     assets = synthetic_assets(n_objects, pieces)
@@ -192,9 +193,9 @@ def main(argv: list[str] | None = None) -> int:
         import jax
         import mujoco.mjx  # noqa: F401
 
-        from graspxl_jax.bench.env import scene_config
+        from graspxl_jax.bench.env import scene_from_overrides
     try:
-        scene_config(args.pieces, args.scene)
+        scene_from_overrides(args.pieces, args.scene)
     except GraspXLError as e:
         return fail(e)
     enable_compile_cache()

@@ -64,11 +64,11 @@ def section(rows: dict, jobs: int, load: tuple[float, float]) -> str:
     out = [
         HEADING,
         "",
-        f"Date: {datetime.date(2026, 12, 12)}. Machine: 2-core CPU dev machine "
-        f"({platform.processor() or platform.machine()}, shared with other jobs: load average "
-        f"{load[0]:.1f} at start, {load[1]:.1f} at end). `python -m graspxl_jax.bench objects` "
-        f"(`make bench-objects`), {jobs} worker processes, no cache, default budget "
-        f"P={config.max_pieces} pieces, V={config.max_hull_vertices} hull vertices.",
+        f"{datetime.date.today()}, a {os.cpu_count()}-core machine "
+        f"({platform.processor() or platform.machine()}; load average "
+        f"{load[0]:.1f} at start, {load[1]:.1f} at end), `python -m graspxl_jax.bench objects` "
+        f"(`make bench-objects`), {jobs} worker processes, no cache, the default budget "
+        f"(P = {config.max_pieces} pieces, V = {config.max_hull_vertices} hull vertices).",
         "",
         f"coacd: {params}.",
         "",

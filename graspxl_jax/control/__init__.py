@@ -14,8 +14,10 @@ from graspxl_jax.control.baselines import (
     pd_env_config,
 )
 from graspxl_jax.control.choice import (
+    DEFAULT_HAND,
     KINDS,
     LIFT_STEPS,
+    PD,
     POLICIES_DIR,
     ControllerChoice,
     build,
@@ -24,8 +26,10 @@ from graspxl_jax.control.choice import (
 from graspxl_jax.control.policy import Policy, find_checkpoint, load_policy, policy_controller
 
 __all__ = [
+    "DEFAULT_HAND",
     "KINDS",
     "LIFT_STEPS",
+    "PD",
     "POLICIES_DIR",
     "Controller",
     "ControllerChoice",

@@ -6,13 +6,13 @@ The paper's PD baseline drives the hand's PD controller to a grasp pose found by
 
 - Wrist: the env's objective guidance (toward the target midpoint, heading and roll; during the
   lift steps the target rises) plus a constant wrist residual action of ``press`` metres along
-  the heading (at most the env's ``action_std_wrist`` per step): the guidance then settles the
+  the heading (at most the env's ``action.wrist_std`` per step): the guidance then settles the
   midpoint that far beyond the target, inside the object, pressing the palm on the surface.
 - Fingers: the reference is a *closed pose*. Each finger actuator whose control range is
   lopsided (a flexion-like joint) closes to ``closure`` of the way from the range's near end to
   its far end (the end farther from 0); actuators with a range symmetric about 0 (abduction,
   twist) keep their open-pose target. The fingers stay open while the hand approaches and
-  close, as fast as the env's actions allow (``action_std_finger`` per step), once the hand
+  close, as fast as the env's actions allow (``action.finger_std`` per step), once the hand
   midpoint is within ``close_distance`` of the target, or from ``close_latest`` (a fraction of
   the grasp steps) on in any case.
 
@@ -46,7 +46,7 @@ class PDBaseline:
     Attributes:
       closure: fraction of the way from a flexion joint's near range end to its far end.
       press: wrist residual (m) along the heading: the midpoint settles this far past the target
-        (capped by the env's ``action_std_wrist``, the most one step's action offsets).
+        (capped by the env's ``action.wrist_std``, the most one step's action offsets).
       close_distance: midpoint error (m) below which the fingers close.
       close_latest: fraction of the grasp steps from which they close regardless.
       symmetric_tolerance: a range counts as symmetric when ``|lo + hi| <= tol * (hi - lo)``.

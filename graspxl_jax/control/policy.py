@@ -45,7 +45,7 @@ class Policy:
     def hand(self) -> str:
         return self.train_config.hand
 
-    def env_config(self, lift_steps: int = 50):
+    def env_config(self, lift_steps: int):
         """The env config of evaluation: the run's env settings, phase ``free``, with lift."""
         cfg = env_config(self.train_config, "free")
         cfg.episode.lift_steps = lift_steps

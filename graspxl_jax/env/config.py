@@ -208,7 +208,7 @@ def migrate(env: dict) -> dict:
             if isinstance(value, dict) and isinstance(out.get(key), dict):
                 out[key] = {**value, **out[key]}
             else:
-                out[key] = value
+                out[key] = dict(value) if isinstance(value, dict) else value  # no aliasing
             continue
         group, leaf = FLAT_KEYS[key].split(".")
         out.setdefault(group, {})

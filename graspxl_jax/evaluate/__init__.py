@@ -5,7 +5,6 @@ same from Python, on ``(source, asset)`` pairs and any ``controller(state) -> ac
 controllers live in `graspxl_jax.control`).
 """
 
-from graspxl_jax.env.poses import closed_pose, grasp_targets
 from graspxl_jax.evaluate.metrics import (
     ERROR_KEYS,
     OUTCOMES,
@@ -28,12 +27,10 @@ __all__ = [
     "STEP_KEYS",
     "ObjectiveSpec",
     "Trial",
-    "closed_pose",
     "evaluate",
     "final_metrics",
     "format_outcomes",
     "format_table",
-    "grasp_targets",
     "group_stats",
     "outcomes",
     "parse_entries",

@@ -1,7 +1,8 @@
-"""``python -m graspxl_jax.evaluate (--policy DIR | --baseline pd|guidance) --objects SRC...
+"""``python -m graspxl_jax.evaluate (--policy DIR|shipped | --baseline pd|guidance) --objects SRC...
 [--per-object K] [--objectives FILE] [--seed S] [--json OUT] [--hand H] [--set key=value ...]``.
 
-Evaluates a trained policy (a run or checkpoint directory) or a baseline (``pd``: the paper's PD
+Evaluates a trained policy (a run or checkpoint directory, or ``shipped``: the hand's policy in
+``graspxl_jax/policies/``) or a baseline (``pd``: the paper's PD
 baseline, our heuristic; ``guidance``: the env's wrist and finger guidance alone, a policy that
 acts 0) with the paper's
 protocol (pre-sampled objectives, 100 grasp + 30 hold + 50 lift steps, phase ``free``) and
@@ -25,9 +26,9 @@ from graspxl_jax.cli import (
     add_set_argument,
     exit_status,
 )
-from graspxl_jax.errors import GraspXLError, HandError
+from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
 
-LIFT_STEPS = 50
+SHIPPED = "shipped"
 PAPER = (  # FACTS.md, MANO: success %, midpoint cm, heading rad, rotation rad
     ("paper PartNet", 95.0, 2.85, 0.270, 0.306),
     ("paper ShapeNet", 81.0, 3.22, 0.292, 0.338),
@@ -39,7 +40,11 @@ def build_parser() -> argparse.ArgumentParser:
     """The CLI's argument parser."""
     p = argparse.ArgumentParser(prog="python -m graspxl_jax.evaluate", description=__doc__)
     who = p.add_mutually_exclusive_group(required=True)
-    who.add_argument("--policy", metavar="DIR", help="run directory or checkpoint directory")
+    who.add_argument(
+        "--policy",
+        metavar="DIR",
+        help="run directory or checkpoint directory, or 'shipped' (the hand's shipped policy)",
+    )
     who.add_argument(
         "--baseline",
         choices=("pd", "guidance"),
@@ -69,9 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
 def controller_of(args):
     """The `graspxl_jax.control.ControllerChoice` of ``--policy`` or ``--baseline`` and ``--hand``.
 
+    ``--policy shipped`` is the hand's shipped policy (``--hand``, default mano), never the PD
+    fallback the rollout CLIs use when none is shipped: what is evaluated is what was asked.
+
     Raises:
       HandError: a baseline without ``--hand``, or a policy of another hand.
-      CheckpointError: a policy directory that is not a policy.
+      CheckpointError: a policy directory that is not a policy, or no shipped policy.
+      GraspXLError: ``--policy pd`` (the baseline is ``--baseline pd``).
     """
     from graspxl_jax import control
 
@@ -79,11 +88,20 @@ def controller_of(args):
         if not args.hand:
             raise HandError(f"--baseline {args.baseline} needs --hand")
         return control.build(args.baseline, args.hand)
+    if args.policy == control.PD:
+        raise GraspXLError("--policy pd: for the PD baseline use --baseline pd --hand H")
+    if args.policy == SHIPPED:
+        hand = args.hand or control.DEFAULT_HAND
+        shipped = control.shipped_policy_dir(hand)
+        if not (shipped.is_dir() and any(shipped.iterdir())):
+            raise CheckpointError(f"no shipped policy for {hand!r} (looked in {shipped})")
+        return control.build("policy", hand, shipped)
     return control.build("policy", args.hand, args.policy)
 
 
 def run(args) -> dict:
     """Evaluate as the CLI's arguments say; return the results (also written to ``--json``)."""
+    from graspxl_jax import control
     from graspxl_jax.errors import MeshError
     from graspxl_jax.evaluate import data, metrics
     from graspxl_jax.evaluate.objectives import match_objects, read_objectives
@@ -94,7 +112,7 @@ def run(args) -> dict:
     if args.per_object < 0 or args.max_worlds < 1:
         raise GraspXLError("--per-object must be >= 0 and --max-worlds >= 1")
     choice = controller_of(args)
-    cfg = apply_overrides(choice.env_config(LIFT_STEPS), args.set)
+    cfg = apply_overrides(choice.env_config(control.LIFT_STEPS), args.set)
     who = choice.describe()
     specs = read_objectives(args.objectives) if args.objectives else []
     sources = data.resolve_sources(args.objects, args.data_root)

@@ -41,7 +41,7 @@ def outcomes(steps: Mapping[str, np.ndarray], hold_end: int, success_lift: float
     Args:
       steps: ``success``, ``unstable``, ``lift`` and ``n_contacts``, each ``(T, N)``.
       hold_end: the number of grasp + hold steps (the lift starts after step ``hold_end``).
-      success_lift: the env's ``success_lift`` (m).
+      success_lift: the env's ``success.lift`` (m).
 
     Returns:
       ``(N,)`` strings.
@@ -74,8 +74,8 @@ def _success_and_unstable(steps: Mapping[str, np.ndarray]) -> dict[str, np.ndarr
 def final_metrics(steps: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """One value per trial: the last step's metrics.
 
-    Success is the env's success at the last step (object lifted more than ``success_lift``,
-    held, midpoint within ``success_midpoint`` of the target). A trial whose physics was
+    Success is the env's success at the last step (object lifted more than ``success.lift``,
+    held, midpoint within ``success.midpoint`` of the target). A trial whose physics was
     unstable at any step counts as a failure and its errors are NaN (left out of the means).
 
     Args:

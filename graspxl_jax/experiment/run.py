@@ -27,7 +27,6 @@ PARTIAL = ".partial"  # under RESULTS: finished batches of unfinished evaluation
 RUNS = "runs"
 SESSIONS = "experiment_sessions.jsonl"
 """Per run directory: one line per training session started by this module (time, device)."""
-SHIPPED = REPO_ROOT / "graspxl_jax" / "policies"
 
 
 def _absolute(source: str) -> str:
@@ -313,7 +312,9 @@ def run_experiment(
         raise ExperimentError(f"{row.name}: give at most one of a baseline, --policy, --shipped")
     info: dict = dict(kind=row.baseline or "run")
     if shipped:
-        policy = SHIPPED / row.hand
+        from graspxl_jax import control
+
+        policy = control.shipped_policy_dir(row.hand)
         if not policy.is_dir() or not any(policy.iterdir()):
             raise ExperimentError(f"no shipped policy for hand {row.hand!r} in {policy}")
         info = dict(kind="shipped")

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
-from graspxl_jax.env.config import episode_steps
+from graspxl_jax.env.config import episode_steps, migrate
 from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
@@ -107,6 +107,8 @@ def check_identity(out: pathlib.Path, ident: dict) -> None:
             old = json.loads(path.read_text())
         except json.JSONDecodeError as e:
             raise GraspXLError(f"{path} is not valid JSON ({e}); remove it or pick --out") from None
+        if isinstance(old.get("env_config"), dict):  # datasets begun before the env's groups
+            old["env_config"] = migrate(old["env_config"])
         differ = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
         if differ:
             raise GraspXLError(

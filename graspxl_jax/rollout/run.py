@@ -19,7 +19,7 @@ from ml_collections import config_dict
 
 from graspxl_jax import control
 from graspxl_jax.control import ControllerChoice
-from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env
+from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env, migrate
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.hands import HandSpec
@@ -221,7 +221,7 @@ def simulator_for(motion: dict, cache_dir=None) -> Simulator:
         user=UserObjective(),
         num=int(motion["qpos"].shape[0]),
         seed=int(meta["seed"]),
-        config=config_dict.ConfigDict(meta["env_config"]),
+        config=config_dict.ConfigDict(migrate(meta["env_config"])),  # older motions: flat
         backend=meta.get("backend", "mjx"),  # motions saved before the native backend: mjx
     )
     return build(inputs, cache_dir)[1]

@@ -11,6 +11,18 @@ from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.scene.build import SceneConfig, build_scene
 
 
+def rodrigues(v) -> np.ndarray:
+    """The rotation matrix ``(3, 3)`` of rotation vector ``v`` ``(3,)`` (Rodrigues' formula, a
+    NumPy reference for the package's rotations)."""
+    v = np.asarray(v, np.float64)
+    a = np.linalg.norm(v)
+    if a < 1e-12:
+        return np.eye(3)
+    k = v / a
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
+
+
 def _asset_from_mesh(
     name: str, mesh: trimesh.Trimesh, density: float, n_points: int, seed: int, graspable=None
 ) -> ObjectAsset:

@@ -4,6 +4,7 @@ lift, the wrist guidance, the finger guidance and the PD targets they give. No s
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import rodrigues
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import Objective, default_config, guidance
@@ -27,17 +28,6 @@ def _goal(midpoint=(0.0, 0.0, 0.0), heading=(1.0, 0.0, 0.0), roll=0.0) -> Object
         midpoint=jnp.asarray(midpoint, jnp.float32),
         graspable=jnp.ones(1),
     )
-
-
-def _rodrigues(v) -> np.ndarray:
-    """The rotation matrix of rotation vector ``v`` ``(3,)``."""
-    v = np.asarray(v, np.float64)
-    a = np.linalg.norm(v)
-    if a < 1e-12:
-        return np.eye(3)
-    k = v / a
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
 
 
 def _angle(a, b) -> float:
@@ -84,7 +74,7 @@ def _tilted(tilt: float, roll: float):
     """The current frame (heading ``(1, 1, 0)``, roll 0.2) and a goal tilted by ``tilt`` rad
     about the frame's z and rolled by ``roll`` more."""
     frame = rot.heading_roll_frame(jnp.array([0.6, 0.8, 0.0]), jnp.asarray(0.2))
-    heading = _rodrigues(tilt * np.asarray(frame[:, 2])) @ np.asarray(frame[:, 0])
+    heading = rodrigues(tilt * np.asarray(frame[:, 2])) @ np.asarray(frame[:, 0])
     goal = _goal(heading=heading, roll=0.2 + roll)
     return frame, goal
 
@@ -102,7 +92,7 @@ def test_wrist_rotation_turns_the_frame_toward_the_target_capped_at_rot_step(til
     np.testing.assert_allclose(bias[:3], 0.0, atol=1e-7)
     step = np.linalg.norm(bias[3:])
     before = _angle(frame, target)
-    after = _angle(_rodrigues(bias[3:]) @ np.asarray(frame, np.float64), target)
+    after = _angle(rodrigues(bias[3:]) @ np.asarray(frame, np.float64), target)
     assert step <= g.rot_step * (1 + 1e-5)
     if before > g.rot_step:
         assert step == pytest.approx(g.rot_step, rel=1e-4)

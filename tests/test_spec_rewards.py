@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import box_asset
+from helpers import box_asset, rodrigues
 
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import Features, Objective, default_config, guidance, make_batched_env
@@ -402,16 +402,6 @@ def check_directions(phase: str) -> None:
     assert delta(displacement=DISPLACEMENT_LIMIT + 0.01) == pytest.approx(-10.0)
 
 
-def _rodrigues(v: np.ndarray) -> np.ndarray:
-    """Rotation matrix of rotation vector ``v`` (3,)."""
-    a = np.linalg.norm(v)
-    if a < 1e-12:
-        return np.eye(3)
-    k = v / a
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
-
-
 def check_guidance(run: dict) -> None:
     """Sec. 3 "Objective-driven hand guidance": the wrist PD bias is the difference between the
     target and the current midpoint (translation; ours step-limited to ``guidance.pos_step``)
@@ -443,7 +433,7 @@ def check_guidance(run: dict) -> None:
     # Rotation: heading tilted by 0.3 rad, roll by 0.25: the hinges' bias turns the hand frame
     # toward the target, by the step limit.
     axis = np.cross(frame[:, 0], [1.0, 0.0, 0.0] if abs(frame[0, 0]) < 0.9 else [0.0, 1.0, 0.0])
-    tilt = _rodrigues(0.3 * axis / np.linalg.norm(axis))  # about an axis normal to the heading
+    tilt = rodrigues(0.3 * axis / np.linalg.norm(axis))  # about an axis normal to the heading
     heading = tilt @ frame[:, 0]
     roll0 = float(rot.roll_about(jnp.asarray(heading), jnp.asarray(tilt @ frame[:, 1])))
     goal = obj._replace(
@@ -454,7 +444,7 @@ def check_guidance(run: dict) -> None:
     bias = np.asarray(guide(r, mid, goal))
     np.testing.assert_allclose(bias[:3], 0.0, atol=1e-6)
     axes = np.asarray(r.hinge_axes, np.float64)  # rows: world axes of the x, y, z hinges
-    turned = _rodrigues(axes.T @ bias[3:]) @ frame
+    turned = rodrigues(axes.T @ bias[3:]) @ frame
     goal_frame = np.asarray(rot.heading_roll_frame(goal.heading, goal.roll), np.float64)
 
     def angle(a, b):  # rotation angle between two frames

@@ -15,10 +15,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import rodrigues
 from test_spec_rewards import (
     GRAVITY,
     GROUP,
-    _rodrigues,
     env_with,
     features,
     native_step_run,
@@ -92,7 +92,7 @@ def distinct_features(genv):
         tracking_error=-0.21 - 0.01 * np.arange(n_u),
         wrist_vel=0.31 + 0.01 * np.arange(6),
         object_vel=[0.41, 0.42, 0.43, -0.51, -0.52, -0.53],
-        hand_frame=_rodrigues(np.array([0.3, -0.5, 0.7])),
+        hand_frame=rodrigues(np.array([0.3, -0.5, 0.7])),
         contact_graspable=(links % 2 == 0).astype(float),
         contact_non_graspable=(links % 2 == 1).astype(float) if n_l > 1 else [0.0],
         force_graspable=weight * (0.2 + 0.1 * links),

@@ -56,7 +56,8 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
 
     Groups: ``episode`` (timing, start, termination), ``physics``, ``action`` (the residual's
     scale and frame), ``guidance`` (wrist and finger), ``observation``, ``reward`` (weights per
-    term and the terms' caps), ``success``, ``objective`` (the sampling heuristics).
+    term and the terms' caps), ``success``, ``plan`` (the grasp plan's part of the action,
+    `graspxl_jax.env.plan`), ``objective`` (the sampling heuristics).
     `migrate` reads a stored config of the flat layout (runs made before the groups).
 
     Args:
@@ -125,6 +126,21 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     cfg.success = config_dict.ConfigDict()
     cfg.success.lift = 0.1  # m, the object's rise
     cfg.success.midpoint = 0.1  # m, the midpoint's distance from its target
+
+    # The grasp plan (`graspxl_jax.env.plan`): off, the action is the residual alone.
+    pl = cfg.plan = config_dict.ConfigDict()
+    pl.enabled = False
+    pl.mid_scale = 0.02  # m per unit, the guidance's midpoint target in the goal's hand frame
+    pl.rot_scale = 0.2  # rad per unit, the guidance's target frame
+    pl.closure_scale = 0.25  # fraction of each closing joint's span per unit
+    pl.press_scale = 0.01  # m per unit
+    pl.grid = 6  # plan observation: G^3 occupancy cells ...
+    pl.grid_size = 0.02  # ... of this size (m): a 12 cm cube around the target midpoint
+    # The plan episode's reward (`PlanEnv`): success (1/0) plus these times the final contact
+    # ratio, midpoint error (m) and heading error (rad).
+    pl.reward_contact = 0.2
+    pl.reward_midpoint = -5.0
+    pl.reward_heading = -0.5
 
     o = cfg.objective = config_dict.ConfigDict()
     o.max_width = 0.12  # m, graspable width across the hand (12 cm rule)

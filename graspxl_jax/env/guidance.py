@@ -132,6 +132,7 @@ def wrist_targets(
     goal: Objective,
     lift_step: jax.Array,
     wrist_range: jax.Array,
+    press: jax.Array | float | None = None,
 ) -> jax.Array:
     """The wrist's PD targets ``(6,)``: current joints + this step's residual + guidance.
 
@@ -147,6 +148,8 @@ def wrist_targets(
       frame, hinge_axes, mid, goal: as `wrist_guidance`.
       lift_step: ``()`` m, the lift's rise over this step.
       wrist_range: ``(6, 2)`` the joints' ranges.
+      press: m, the press along the palm normal (None: ``guidance.press``; a grasp plan
+        changes it).
     """
     g = cfg.guidance
     residual = action * cfg.action.wrist_std
@@ -156,7 +159,7 @@ def wrist_targets(
     if g.wrist:
         palm_normal = frame[:, 0]  # the hand frame's x
         wrist = wrist + wrist_guidance(frame, hinge_axes, mid, goal, g.pos_step, g.rot_step)
-        wrist = wrist.at[:3].add(g.press * palm_normal)
+        wrist = wrist.at[:3].add((g.press if press is None else press) * palm_normal)
     else:
         wrist = wrist.at[2].add(lift_step)
     return jnp.clip(wrist, wrist_range[:, 0], wrist_range[:, 1])

@@ -1,6 +1,7 @@
-"""``python -m graspxl_jax.train --hand H [--objects SRC...] [--steps N] [--set k=v ...]
+"""``python -m graspxl_jax.train --hand H [--plan] [--objects SRC...] [--steps N] [--set k=v ...]
 [--resume DIR] [--out DIR] [--backend auto|native|mjx] [--threads N]``: run the curriculum
-(phase `fixed`, then `free`) with Brax PPO.
+(phase `fixed`, then `free`) with Brax PPO; with ``--plan``, a grasp-plan policy (one
+decision per episode, phase `free`).
 
 Checkpoints go to ``--out`` (default ``runs/<hand>-<time>``) every chunk; ``--resume DIR``
 continues a run from its latest complete checkpoint with its own settings (any ``--hand``,
@@ -30,7 +31,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m graspxl_jax.train", description=__doc__)
     p.add_argument("--hand", help="registered hand name, or module:ATTR naming a HandSpec")
     p.add_argument("--objects", nargs="+", help="list files, procedural names or mesh paths")
-    p.add_argument("--steps", type=int, help="total control steps (both phases)")
+    p.add_argument(
+        "--steps", type=int, help="total control steps (both phases; episodes with --plan)"
+    )
+    p.add_argument(
+        "--plan",
+        action="store_true",
+        help="train a grasp-plan policy (one decision per episode; a new run's preset)",
+    )
     add_set_argument(p, help="config overrides, e.g. ppo.learning_rate=3e-4")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
     p.add_argument("--out", metavar="DIR", help="run directory of a new run")
@@ -59,10 +67,12 @@ def _config(args):
             raise GraspXLError(f"--hand {args.hand} but the run in {args.resume} is {cfg.hand}")
         if args.objects:
             sources = args.objects
+        if args.plan and not cfg.env.plan.enabled:
+            raise GraspXLError(f"--plan but the run in {args.resume} is not a grasp-plan run")
     else:
         if not args.hand:
             raise GraspXLError("--hand is required for a new run")
-        cfg = train_config(args.hand)
+        cfg = train_config(args.hand, plan=args.plan)
         sources = args.objects or list(DEFAULT_OBJECTS)
     if args.steps is not None:
         cfg.total_steps = args.steps

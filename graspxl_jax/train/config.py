@@ -32,12 +32,28 @@ HAND_OVERRIDES: dict[str, dict[str, object]] = {
     "faive": {"ppo.num_envs": 2048},
 }
 
+# A grasp-plan run (`graspxl_jax.env.plan_env`): one step is one whole episode, so the steps
+# count episodes; phase `free` only (an object held still cannot be lifted); one step per
+# rollout, 512 episodes per update in 4 minibatches; the reward is about 1 per episode.
+PLAN_OVERRIDES: dict[str, object] = {
+    "env.plan.enabled": True,
+    "total_steps": 200_000,
+    "curriculum.fixed_fraction": 0.0,
+    "curriculum.chunk_steps": 10_240,
+    "ppo.num_envs": 512,
+    "ppo.unroll_length": 1,
+    "ppo.batch_size": 128,
+    "ppo.num_minibatches": 4,
+    "ppo.reward_scaling": 1.0,
+}
 
-def train_config(hand: str) -> config_dict.ConfigDict:
+
+def train_config(hand: str, plan: bool = False) -> config_dict.ConfigDict:
     """The training settings of ``hand`` (the paper's PPO, sized for thousands of envs).
 
     Args:
       hand: a registered hand name, or ``module:ATTR`` naming a `HandSpec`.
+      plan: a grasp-plan run instead (`PLAN_OVERRIDES`: one episode per step).
     """
     cfg = config_dict.ConfigDict()
     cfg.hand = hand
@@ -103,6 +119,8 @@ def train_config(hand: str) -> config_dict.ConfigDict:
 
     name = hand.rsplit(":", 1)[-1].lower()
     apply_overrides(cfg, [f"{k}={v!r}" for k, v in HAND_OVERRIDES.get(name, {}).items()])
+    if plan:
+        apply_overrides(cfg, [f"{k}={v!r}" for k, v in PLAN_OVERRIDES.items()])
     cfg.lock()
     return cfg
 
@@ -232,6 +250,11 @@ def plan_chunks(cfg: config_dict.ConfigDict) -> list[Chunk]:
         )
     if cfg.total_steps <= 0 or cfg.curriculum.chunk_steps <= 0:
         raise GraspXLError("total_steps and curriculum.chunk_steps must be positive")
+    if cfg.env.plan.enabled and cfg.curriculum.fixed_fraction > 0:
+        raise GraspXLError(
+            "a grasp-plan run (env.plan.enabled) trains phase free only: "
+            "set curriculum.fixed_fraction=0.0"
+        )
     if cfg.curriculum.eval_every < 1:
         raise GraspXLError(f"curriculum.eval_every must be >= 1, got {cfg.curriculum.eval_every}")
     unit = steps_per_update(cfg)

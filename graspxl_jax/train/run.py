@@ -19,6 +19,7 @@ import jax
 from brax.training.agents.ppo import train as ppo
 
 from graspxl_jax.env import episode_steps, make_batched_env
+from graspxl_jax.env.plan_env import PlanEnv, wrap_for_plan
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, expand_sources, prepare
@@ -206,7 +207,7 @@ def _ppo_kwargs(cfg) -> dict:
         num_eval_envs=cfg.ppo.num_envs,  # the eval env is the same WorldBatch
         deterministic_eval=deterministic,
         network_factory=ckpt.network_factory(cfg.network),
-        wrap_env_fn=wrap_for_training,
+        wrap_env_fn=wrap_for_plan if cfg.env.plan.enabled else wrap_for_training,
         num_evals=1,
         log_training_metrics=cfg.log_every_steps > 0,
         training_metrics_steps=cfg.log_every_steps or None,
@@ -297,6 +298,8 @@ def train(
                 env = make_batched_env(
                     scene, assets, cfg.ppo.num_envs, env_cfg, backend=backend, threads=threads
                 )
+                if env_cfg.plan.enabled:  # one episode per step: a grasp-plan policy
+                    env = PlanEnv(env)
                 env_phase = chunk.phase
             if params is None and chunk.index > 0:
                 template = ckpt.params_template(cfg.network, env.observation_size, env.action_size)
@@ -306,7 +309,7 @@ def train(
             _, params, metrics = ppo.train(
                 environment=env,
                 num_timesteps=chunk.steps,
-                episode_length=episode_steps(env_cfg),
+                episode_length=1 if env_cfg.plan.enabled else episode_steps(env_cfg),
                 seed=cfg.seed + chunk.index,
                 restore_params=params,
                 save_checkpoint_path=str(tmp),

@@ -24,6 +24,7 @@ from graspxl_jax.control.baselines import (
 )
 from graspxl_jax.control.policy import Policy, load_policy, policy_controller
 from graspxl_jax.env import WorldBatch, default_config
+from graspxl_jax.env.plan import plan_observation_size
 from graspxl_jax.errors import CheckpointError, GraspXLError, SceneError
 from graspxl_jax.hands import HandSpec, resolve_hand
 from graspxl_jax.scene.build import SceneConfig
@@ -113,12 +114,26 @@ class ControllerChoice:
             return guidance_controller(env.action_size)
         if self.kind == PD:
             return pd_controller(env.unwrapped.scene, env.unwrapped.config, self.baseline)
+        if self.policy.plans:
+            return self._plan_controller(env)
         if env.observation_size != self.policy.observation_size:
             raise CheckpointError(
                 f"policy {self.policy.path} takes {self.policy.observation_size} observations; "
                 f"this env gives {env.observation_size} (a different hand or env version?)"
             )
         return policy_controller(self.policy)
+
+    def _plan_controller(self, env: WorldBatch) -> Controller:
+        """A grasp-plan policy's controller, once its sizes are the env's."""
+        inner = env.unwrapped
+        sizes = plan_observation_size(inner.config), inner.plan_size
+        if sizes != (self.policy.observation_size, self.policy.action_size):
+            raise CheckpointError(
+                f"grasp-plan policy {self.policy.path} takes {self.policy.observation_size} "
+                f"observations and gives {self.policy.action_size} plan values; this env has "
+                f"{sizes[0]} and {sizes[1]} (plan.enabled off, another hand or env version?)"
+            )
+        return policy_controller(self.policy, env.action_size)
 
     def describe(self) -> dict:
         """JSON-able description (evaluation protocols, metrics.json, a motion's metadata):

@@ -11,6 +11,7 @@ import dataclasses
 import pathlib
 
 import jax
+import jax.numpy as jnp
 from brax.training.acme import running_statistics
 from brax.training.agents.ppo import networks as ppo_networks
 
@@ -44,6 +45,12 @@ class Policy:
     @property
     def hand(self) -> str:
         return self.train_config.hand
+
+    @property
+    def plans(self) -> bool:
+        """A grasp-plan policy (`graspxl_jax.env.plan_env`): it sees ``info["plan_obs"]`` and
+        chooses the plan part of the action; the residual is zero."""
+        return bool(self.train_config.env.plan.enabled)
 
     def env_config(self, lift_steps: int):
         """The env config of evaluation: the run's env settings, phase ``free``, with lift."""
@@ -105,8 +112,12 @@ def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
     return Policy(chunk, cfg, obs_size, act_size, params, manifest)
 
 
-def policy_controller(policy: Policy) -> Controller:
-    """The policy's deterministic actions (the mode of its distribution) as a controller."""
+def policy_controller(policy: Policy, action_size: int | None = None) -> Controller:
+    """The policy's deterministic actions (the mode of its distribution) as a controller.
+
+    A grasp-plan policy's controller gives ``action_size`` values (the env's): zeros for the
+    residual, then the plan it chooses from ``state.info["plan_obs"]`` (the same all episode).
+    """
     networks = ckpt.network_factory(policy.train_config.network)(
         policy.observation_size,
         policy.action_size,
@@ -115,7 +126,18 @@ def policy_controller(policy: Policy) -> Controller:
     act = ppo_networks.make_inference_fn(networks)(policy.params, deterministic=True)
     key = jax.random.PRNGKey(0)  # unused by a deterministic policy
 
-    def controller(state) -> jax.Array:
-        return act(state.obs, key)[0]
+    if not policy.plans:
 
-    return controller
+        def controller(state) -> jax.Array:
+            return act(state.obs, key)[0]
+
+        return controller
+    if action_size is None:
+        raise ValueError("a grasp-plan policy's controller needs the env's action_size")
+    residual = action_size - policy.action_size
+
+    def plan_controller(state) -> jax.Array:
+        plan = act(state.info["plan_obs"], key)[0]
+        return jnp.concatenate([jnp.zeros((plan.shape[0], residual)), plan], axis=1)
+
+    return plan_controller

@@ -1,0 +1,216 @@
+"""The grasp plan (`graspxl_jax.env.plan`, `graspxl_jax.env.plan_env`): the zero plan is the
+guidance bit for bit, each part of a plan edits what its docstring says, the plan observation
+bins the object in the goal's hand frame, and a `PlanEnv` step is one scored episode."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import box_asset, object_data
+
+from graspxl_jax import rotations as rot
+from graspxl_jax.control.policy import Policy, policy_controller
+from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.env.objectives import Objective
+from graspxl_jax.env.plan import (
+    Plan,
+    closed_with_plan,
+    finger_of_actuators,
+    guidance_goal,
+    plan_observation,
+    plan_observation_size,
+    plan_size,
+    split_plan,
+)
+from graspxl_jax.env.plan_env import METRICS, PlanEnv, plan_reward, wrap_for_plan
+from graspxl_jax.errors import GraspXLError
+from graspxl_jax.hands import resolve_hand
+from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.train import checkpoint as ckpt
+from graspxl_jax.train.config import apply_overrides, plan_chunks, train_config
+
+TINY = "test_train_learning:TINY_HAND"
+
+
+def _cfg(plan: bool, grasp=12, hold=4, lift=6):
+    cfg = default_config("free")
+    cfg.episode.grasp_steps, cfg.episode.hold_steps, cfg.episode.lift_steps = grasp, hold, lift
+    cfg.plan.enabled = plan
+    return cfg
+
+
+def _goal(heading=(0.0, 0.0, -1.0), roll=0.3, midpoint=(0.01, -0.02, 0.55), n=8):
+    return Objective(
+        jnp.asarray(heading, jnp.float32),
+        jnp.asarray(roll, jnp.float32),
+        jnp.asarray(midpoint, jnp.float32),
+        jnp.ones(n),
+    )
+
+
+def _plan(mid=(0, 0, 0), turn=(0, 0, 0), closure=(0, 0), press=0.0) -> Plan:
+    f = jnp.asarray
+    return Plan(f(mid, jnp.float32), f(turn, jnp.float32), f(closure, jnp.float32), f(press))
+
+
+def test_plan_layout_and_clipping():
+    assert plan_size(5) == 12 and plan_size(2) == 9
+    p = split_plan(jnp.arange(9.0) - 4.0, 2)  # values -4 .. 4, clipped to [-1, 1]
+    np.testing.assert_array_equal(p.mid, [-1, -1, -1])
+    np.testing.assert_array_equal(p.rot, [-1, 0, 1])
+    np.testing.assert_array_equal(p.closure, [1, 1])
+    assert float(p.press) == 1.0
+
+
+def test_zero_turn_keeps_the_goal_and_a_turn_tilts_the_heading_by_its_angle():
+    cfg = _cfg(True)
+    goal = _goal()
+    same = guidance_goal(goal, _plan(), cfg)
+    for a, b in zip(same, goal, strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))  # bit for bit
+
+    frame = np.asarray(rot.heading_roll_frame(goal.heading, goal.roll))
+    moved = guidance_goal(goal, _plan(mid=(1.0, -0.5, 0.0)), cfg)
+    expected = np.asarray(goal.midpoint) + frame @ np.array([1.0, -0.5, 0.0]) * cfg.plan.mid_scale
+    np.testing.assert_allclose(np.asarray(moved.midpoint), expected, atol=1e-6)
+
+    # A turn of one unit about the frame's z axis tilts the heading by rot_scale toward y and
+    # leaves z where it was; the roll returned rebuilds the turned frame.
+    turned = guidance_goal(goal, _plan(turn=(0.0, 0.0, 1.0)), cfg)
+    h = np.asarray(turned.heading)
+    angle = np.arccos(np.clip(h @ frame[:, 0], -1, 1))
+    np.testing.assert_allclose(angle, cfg.plan.rot_scale, atol=1e-5)
+    assert h @ frame[:, 1] > 0  # toward +y: the right-hand rule about z
+    new_frame = np.asarray(rot.heading_roll_frame(turned.heading, turned.roll))
+    np.testing.assert_allclose(new_frame[:, 2], frame[:, 2], atol=1e-5)
+    np.testing.assert_array_equal(np.asarray(turned.midpoint), np.asarray(goal.midpoint))
+
+
+def test_closure_moves_each_fingers_actuators_by_its_span_within_range():
+    closed = jnp.array([0.5, 0.5, 0.2, 0.0])
+    span = jnp.array([1.0, -1.0, 0.8, 0.0])  # the second closes toward negative angles
+    fingers = jnp.array([0, 0, 1, -1])  # the last is on no finger
+    rng = jnp.array([[0.0, 0.6], [-1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
+    out = closed_with_plan(closed, span, fingers, jnp.array([1.0, -1.0]), 0.25, rng)
+    np.testing.assert_allclose(np.asarray(out), [0.6, 0.25, 0.0, 0.0], atol=1e-7)
+    # (0.75 clipped to 0.6; further along its negative span; 0.2 - 0.2 opened; untouched)
+
+
+def test_every_mano_actuator_belongs_to_one_finger():
+    hand = resolve_hand("mano")
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    fingers = finger_of_actuators(scene)
+    assert len(fingers) == len(scene.index.finger_actuator_ids) == 45
+    # 3 joints x 3 DoF per finger, thumb first (the fingertips' order)
+    np.testing.assert_array_equal(np.bincount(fingers), [9] * 5)
+    names = [scene.mj_model.actuator(int(a)).name for a in scene.index.finger_actuator_ids]
+    tips = [s.split("_")[0] for s in hand.fingertips]
+    for name, f in zip(names, fingers, strict=True):
+        assert tips[f] in name, (name, tips[f])
+
+
+def test_plan_observation_bins_the_object_in_the_goal_frame():
+    cfg = _cfg(True)
+    obj = object_data(box_asset(), rest_pos=(0.0, 0.0, 0.52))
+    n = obj.points.shape[0]
+    goal = _goal(heading=(0.0, 0.0, -1.0), midpoint=(0.0, 0.0, 0.52), n=n)
+    obs = np.asarray(plan_observation(obj, goal, jnp.float32(0.5), cfg))
+    g3 = cfg.plan.grid**3
+    assert obs.shape == (plan_observation_size(cfg),) == (2 * g3 + 5,)
+    np.testing.assert_allclose(obs[:g3].sum(), 1.0, atol=1e-5)  # a small box: all inside
+    np.testing.assert_allclose(obs[g3 : 2 * g3], obs[:g3])  # all graspable
+    np.testing.assert_allclose(obs[-5:-2], [-1.0, 0.0, 0.0], atol=1e-6)  # up = -heading
+    np.testing.assert_allclose(obs[-2], 0.02, atol=1e-6)  # 2 cm above the table
+    np.testing.assert_allclose(obs[-1], float(obj.mass))
+    # None graspable: an empty second grid; a goal 20 cm away: no point in any cell.
+    none = np.asarray(plan_observation(obj, goal._replace(graspable=jnp.zeros(n)), 0.5, cfg))
+    assert none[g3 : 2 * g3].sum() == 0
+    far = goal._replace(midpoint=goal.midpoint + jnp.array([0.2, 0.0, 0.0]))
+    assert np.asarray(plan_observation(obj, far, 0.5, cfg))[:g3].sum() == 0
+
+
+@pytest.fixture(scope="module")
+def tiny_worlds():
+    """The tiny hand over one box, two worlds, with and without the plan (native, 1 thread)."""
+    hand = resolve_hand(TINY)
+    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    make = lambda plan: make_batched_env(  # noqa: E731
+        scene, [box_asset()], 2, _cfg(plan), backend="native", threads=1
+    )
+    return make(False), make(True)
+
+
+def _episode(env, actions, key):
+    def run():
+        def body(s, _):
+            s = env.step(s, actions)
+            return s, s.pipeline_state.qpos
+
+        return jax.lax.scan(body, env.reset(key), None, length=22)[1]
+
+    return np.asarray(jax.jit(run)())
+
+
+@pytest.mark.xdist_group("plan-tiny")
+def test_the_zero_plan_is_the_guidance_bit_for_bit(tiny_worlds):
+    plain, planned = tiny_worlds
+    key = jax.random.PRNGKey(3)
+    assert planned.action_size == plain.action_size + plan_size(2)
+    zero = _episode(plain, jnp.zeros((2, plain.action_size)), key)
+    zero_plan = _episode(planned, jnp.zeros((2, planned.action_size)), key)
+    np.testing.assert_array_equal(zero_plan, zero)
+    press = jnp.zeros((2, planned.action_size)).at[:, -1].set(1.0)  # press 1 cm further
+    assert np.abs(_episode(planned, press, key) - zero).max() > 1e-4
+
+
+@pytest.mark.xdist_group("plan-tiny")
+def test_a_plan_step_is_one_scored_episode_with_new_objectives(tiny_worlds):
+    _, planned = tiny_worlds
+    env = wrap_for_plan(PlanEnv(planned), 1)
+    assert env.observation_size == plan_observation_size(planned.unwrapped.config)
+    assert env.action_size == plan_size(2)
+    state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
+    plan = jnp.array([[0.0] * 9, [0.5] * 9])
+    nxt = jax.jit(env.step)(state, plan)
+    np.testing.assert_array_equal(np.asarray(nxt.done), [1.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(nxt.info["truncation"]), [0.0, 0.0])  # terminal
+    final = {k: nxt.metrics[k] for k in METRICS}
+    np.testing.assert_allclose(
+        np.asarray(nxt.reward),
+        np.asarray(plan_reward(final, planned.unwrapped.config)),
+        rtol=1e-6,
+    )
+    # The same episode by hand: reset with the key the step's reset split off, 22 steps.
+    inner = state.pipeline_state
+    full = jnp.concatenate([jnp.zeros((2, planned.action_size - 9)), plan], axis=1)
+    s = jax.jit(lambda s: jax.lax.scan(lambda c, _: (planned.step(c, full), None), s, None, 22))(
+        inner
+    )[0]
+    np.testing.assert_allclose(
+        np.asarray(nxt.metrics["midpoint_error_cm"]), np.asarray(s.metrics["midpoint_error_cm"])
+    )
+    assert not np.allclose(np.asarray(nxt.obs), np.asarray(state.obs))  # new objectives
+
+
+def test_a_plan_policy_controller_fills_the_residual_with_zeros():
+    cfg = train_config(TINY, plan=True)
+    obs_size, act_size = plan_observation_size(cfg.env), plan_size(2)
+    params = ckpt.params_template(cfg.network, obs_size, act_size)
+    policy = Policy(None, cfg, obs_size, act_size, params, {})
+    assert policy.plans
+    with pytest.raises(ValueError, match="action_size"):
+        policy_controller(policy)
+    controller = policy_controller(policy, act_size + 7)
+    state = type("S", (), {"info": {"plan_obs": jnp.ones((3, obs_size))}})()
+    actions = np.asarray(controller(state))
+    assert actions.shape == (3, act_size + 7)
+    assert np.all(actions[:, :7] == 0) and np.all(np.abs(actions[:, 7:]) <= 1)
+
+
+def test_a_plan_run_trains_phase_free_only():
+    cfg = train_config("mano", plan=True)
+    chunks = plan_chunks(cfg)
+    assert {c.phase for c in chunks} == {"free"}
+    assert chunks[0].steps % (cfg.ppo.batch_size * cfg.ppo.num_minibatches) == 0
+    with pytest.raises(GraspXLError, match="phase free only"):
+        plan_chunks(apply_overrides(cfg, ["curriculum.fixed_fraction=0.5"]))

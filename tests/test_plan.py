@@ -174,7 +174,7 @@ def test_a_plan_step_is_one_scored_episode_with_new_objectives(tiny_worlds):
     nxt = jax.jit(env.step)(state, plan)
     np.testing.assert_array_equal(np.asarray(nxt.done), [1.0, 1.0])
     np.testing.assert_array_equal(np.asarray(nxt.info["truncation"]), [0.0, 0.0])  # terminal
-    final = {k: nxt.metrics[k] for k in METRICS}
+    final = {k: nxt.metrics[k] for k in (*METRICS, "unstable")}
     np.testing.assert_allclose(
         np.asarray(nxt.reward),
         np.asarray(plan_reward(final, planned.unwrapped.config)),
@@ -190,6 +190,21 @@ def test_a_plan_step_is_one_scored_episode_with_new_objectives(tiny_worlds):
         np.asarray(nxt.metrics["midpoint_error_cm"]), np.asarray(s.metrics["midpoint_error_cm"])
     )
     assert not np.allclose(np.asarray(nxt.obs), np.asarray(state.obs))  # new objectives
+
+
+def test_a_blow_up_scores_below_any_failure():
+    cfg = _cfg(True)
+    ones = jnp.ones(3)
+    final = dict(
+        success=jnp.array([0.0, 0.0, 1.0]),
+        contact_ratio=jnp.array([0.0, 0.0, 1.0]),
+        midpoint_error_cm=jnp.array([0.0, 10.0, 2.0]),
+        heading_error_rad=jnp.array([0.0, 0.35, 0.1]),
+        unstable=jnp.array([1.0, 0.0, 0.0]),
+        lift=ones,
+    )
+    r = np.asarray(plan_reward(final, cfg))
+    np.testing.assert_allclose(r, [-1.0, -0.5 - 0.175, 1.0 + 0.2 - 0.1 - 0.05], atol=1e-6)
 
 
 def test_a_plan_policy_controller_fills_the_residual_with_zeros():

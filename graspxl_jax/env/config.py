@@ -137,10 +137,12 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     pl.grid = 6  # plan observation: G^3 occupancy cells ...
     pl.grid_size = 0.02  # ... of this size (m): a 12 cm cube around the target midpoint
     # The plan episode's reward (`PlanEnv`): success (1/0) plus these times the final contact
-    # ratio, midpoint error (m) and heading error (rad).
+    # ratio, midpoint error (m) and heading error (rad); an episode whose physics blew up gets
+    # `reward_unstable` instead (scored as the others, its NaN errors would read as none).
     pl.reward_contact = 0.2
     pl.reward_midpoint = -5.0
     pl.reward_heading = -0.5
+    pl.reward_unstable = -1.0
 
     o = cfg.objective = config_dict.ConfigDict()
     o.max_width = 0.12  # m, graspable width across the hand (12 cm rule)

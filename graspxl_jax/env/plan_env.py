@@ -28,14 +28,16 @@ METRICS = ("success", "contact_ratio", "midpoint_error_cm", "heading_error_rad",
 
 def plan_reward(final: dict[str, jax.Array], cfg) -> jax.Array:
     """The plan episode's reward from its last step's metrics (leaves ``(N,)``): success plus
-    the ``plan.reward_*`` weights times contact ratio, midpoint error (m), heading error."""
+    the ``plan.reward_*`` weights times contact ratio, midpoint error (m), heading error;
+    ``plan.reward_unstable`` where the physics blew up (``final["unstable"]`` 1)."""
     p = cfg.plan
-    return (
+    scored = (
         final["success"]
         + p.reward_contact * final["contact_ratio"]
         + p.reward_midpoint * final["midpoint_error_cm"] / 100.0
         + p.reward_heading * final["heading_error_rad"]
     )
+    return jnp.where(final["unstable"] > 0, p.reward_unstable, scored)
 
 
 class PlanEnv(Env):
@@ -103,8 +105,8 @@ class PlanEnv(Env):
         inner = state.pipeline_state
         start = (inner, jnp.zeros(plan.shape[0]))
         (inner, unstable), _ = jax.lax.scan(body, start, None, length=self._steps)
-        final = {k: jnp.nan_to_num(inner.metrics[k]) for k in METRICS}
-        final["success"] = final["success"] * (1.0 - unstable)
+        # A world that blew up reports zeros (its NaNs would poison the batch's statistics).
+        final = {k: jnp.where(unstable > 0, 0.0, inner.metrics[k]) for k in METRICS}
         final["unstable"] = unstable
         reward = plan_reward(final, self._cfg)
         done = jnp.ones_like(reward)

@@ -1,7 +1,9 @@
 """``python -m graspxl_jax.train.plot RUN [--out PNG]``: curves of a run's eval metrics.
 
 Three panels over control steps: reward terms (per-step means, and the total), success, and
-the objective errors; a dashed line marks the switch from phase `fixed` to phase `free`.
+the objective errors; a dashed line marks the switch from phase `fixed` to phase `free`. A
+grasp-plan run (one episode per step) is drawn over episodes: its reward, success and
+blow-up rates, and the errors at the episodes' ends.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from graspxl_jax.train.checkpoint import RUN_MANIFEST, read_json  # noqa: E402
 from graspxl_jax.train.log import read_metrics  # noqa: E402
 
 ERRORS = ("midpoint_error_cm", "heading_error_rad", "rotation_error_rad")
@@ -30,6 +33,9 @@ def plot_run(run_dir: str | pathlib.Path, out: str | pathlib.Path | None = None)
     if not rows:
         raise FileNotFoundError(f"no eval metrics in {run_dir}/metrics.jsonl yet")
     steps = [r["step"] for r in rows]
+    manifest = run_dir / RUN_MANIFEST
+    config = read_json(manifest).get("identity", {}).get("config", {}) if manifest.exists() else {}
+    plans = bool(config.get("env", {}).get("plan", {}).get("enabled", False))
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     terms = sorted({k for r in rows for k in r if k.startswith("per_step/reward/")})
     for key in ["per_step/reward", *terms]:
@@ -38,20 +44,34 @@ def plot_run(run_dir: str | pathlib.Path, out: str | pathlib.Path | None = None)
             [r.get(key, float("nan")) for r in rows],
             label=key.split("/")[-1],
             lw=2.0 if key == "per_step/reward" else 1.0,
+            marker="o",
+            ms=3,
         )
-    axes[0].set_title("reward per step (eval)")
+    axes[0].set_title("episode reward (eval)" if plans else "reward per step (eval)")
     axes[0].legend(fontsize=7, ncol=2)
-    axes[1].plot(steps, [r.get("per_step/success", float("nan")) for r in rows])
-    axes[1].set_title("success (fraction of steps)")
-    for key in ERRORS:
-        axes[2].plot(steps, [r.get(f"per_step/{key}", float("nan")) for r in rows], label=key)
-    axes[2].set_title("objective errors (per-step mean)")
+    success = [r.get("per_step/success", float("nan")) for r in rows]
+    axes[1].plot(steps, success, label="success", marker="o", ms=3)
+    if plans:
+        unstable = [r.get("per_step/unstable", float("nan")) for r in rows]
+        axes[1].plot(steps, unstable, label="blow-ups", marker="o", ms=3)
+        axes[1].legend(fontsize=8)
+    axes[1].set_title(
+        "success, blow-ups (eval episodes)" if plans else "success (fraction of steps)"
+    )
+    for key in ERRORS[:2] if plans else ERRORS:  # a plan episode reports no rotation error
+        values = [r.get(f"per_step/{key}", float("nan")) for r in rows]
+        axes[2].plot(steps, values, label=key, marker="o", ms=3)
+    axes[2].set_title(
+        "objective errors (episode end)" if plans else "objective errors (per-step mean)"
+    )
     axes[2].legend(fontsize=8)
     switch = next(
         (r["step"] - r.get("chunk_steps", 0) for r in rows if r.get("phase") == "free"), None
     )
+    if not any(r.get("phase") == "fixed" for r in rows):
+        switch = None  # phase `free` only: no switch to mark
     for ax in axes:
-        ax.set_xlabel("control steps")
+        ax.set_xlabel("episodes" if plans else "control steps")
         if switch is not None:
             ax.axvline(switch, ls="--", c="gray")
     fig.tight_layout()

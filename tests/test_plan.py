@@ -229,3 +229,44 @@ def test_a_plan_run_trains_phase_free_only():
     assert chunks[0].steps % (cfg.ppo.batch_size * cfg.ppo.num_minibatches) == 0
     with pytest.raises(GraspXLError, match="phase free only"):
         plan_chunks(apply_overrides(cfg, ["curriculum.fixed_fraction=0.5"]))
+
+
+def test_a_plan_runs_curves_are_drawn_over_episodes(tmp_path):
+    import json
+
+    import matplotlib.pyplot as plt
+
+    from graspxl_jax.train import plot
+
+    cfg = train_config("mano", plan=True)
+    (tmp_path / ckpt.RUN_MANIFEST).write_text(json.dumps({"identity": {"config": cfg.to_dict()}}))
+    rows = [
+        {
+            "step": s,
+            "phase": "free",
+            "chunk_steps": 10240,
+            "per_step/reward": r,
+            "per_step/success": r,
+            "per_step/unstable": 0.01,
+            "per_step/midpoint_error_cm": 3.0,
+            "per_step/heading_error_rad": 0.05,
+        }
+        for s, r in ((10240, 0.55), (20480, 0.6))
+    ]
+    (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    seen = {}
+    original = plt.Figure.savefig
+
+    def savefig(fig, *a, **k):
+        seen["labels"] = [ax.get_xlabel() for ax in fig.axes]
+        seen["titles"] = [ax.get_title() for ax in fig.axes]
+        return original(fig, *a, **k)
+
+    plt.Figure.savefig = savefig
+    try:
+        out = plot.plot_run(tmp_path)
+    finally:
+        plt.Figure.savefig = original
+    assert out.stat().st_size > 1000
+    assert seen["labels"] == ["episodes"] * 3
+    assert "blow-ups" in seen["titles"][1]

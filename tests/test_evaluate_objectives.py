@@ -279,10 +279,10 @@ def test_evaluate_policy_shipped_and_pd_are_what_they_say(capsys, monkeypatch, t
     """``--policy shipped`` is the hand's shipped policy or an error, never the PD fallback the
     rollout CLIs take; ``--policy pd`` points to ``--baseline pd``. Both fail before any object
     is prepared."""
-    from graspxl_jax import control
+    from graspxl_jax.control import choice
     from graspxl_jax.evaluate.__main__ import main
 
-    monkeypatch.setattr(control, "shipped_policy_dir", lambda hand: tmp_path / hand)
+    monkeypatch.setattr(choice, "POLICIES_DIR", tmp_path)
     argv = ["--objects", "procedural:mug-0000", "--no-progress"]
     assert main(["--policy", "shipped", "--hand", "leap", *argv]) == 2
     err = capsys.readouterr().err

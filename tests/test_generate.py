@@ -175,6 +175,9 @@ def test_bad_arguments(inputs, tmp_path, capsys):
     no_hand = [a for a in args if a not in ("--hand", HAND)]
     assert main([*no_hand, *out]) == 2
     assert "needs --hand" in capsys.readouterr().err
+    shipped = [a for a in no_hand if a not in ("--policy", "pd")]  # the default: shipped
+    assert main([*shipped, "--hand", "leap", *out]) == 2  # none shipped: an error, not PD
+    assert "no shipped policy for 'leap'" in capsys.readouterr().err
     assert main(["merge", str(tmp_path)]) == 2
 
 

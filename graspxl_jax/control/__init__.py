@@ -19,8 +19,10 @@ from graspxl_jax.control.choice import (
     LIFT_STEPS,
     PD,
     POLICIES_DIR,
+    SHIPPED,
     ControllerChoice,
     build,
+    shipped,
     shipped_policy_dir,
 )
 from graspxl_jax.control.policy import Policy, find_checkpoint, load_policy, policy_controller
@@ -31,6 +33,7 @@ __all__ = [
     "LIFT_STEPS",
     "PD",
     "POLICIES_DIR",
+    "SHIPPED",
     "Controller",
     "ControllerChoice",
     "PDBaseline",
@@ -42,5 +45,6 @@ __all__ = [
     "pd_controller",
     "pd_env_config",
     "policy_controller",
+    "shipped",
     "shipped_policy_dir",
 ]

@@ -150,6 +150,24 @@ class ControllerChoice:
         return dict(controller=self.kind)
 
 
+SHIPPED = "shipped"
+"""The CLIs' ``--policy`` value of the hand's shipped policy (`shipped`)."""
+
+
+def shipped(hand: str | None = None) -> ControllerChoice:
+    """The shipped policy of ``hand`` (default `DEFAULT_HAND`), never the PD fallback: what a
+    command asked for by name (``--policy shipped``) is what it gets.
+
+    Raises:
+      CheckpointError: no shipped policy for the hand, or a broken one.
+    """
+    hand = hand or DEFAULT_HAND
+    folder = shipped_policy_dir(hand)
+    if not (folder.is_dir() and any(folder.iterdir())):
+        raise CheckpointError(f"no shipped policy for {hand!r} (looked in {folder})")
+    return build(POLICY, hand)
+
+
 def build(
     kind: str = POLICY, hand: str | None = None, policy: str | pathlib.Path | None = None
 ) -> ControllerChoice:

@@ -26,9 +26,8 @@ from graspxl_jax.cli import (
     add_set_argument,
     exit_status,
 )
-from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
+from graspxl_jax.errors import GraspXLError, HandError
 
-SHIPPED = "shipped"
 PAPER = (  # FACTS.md, MANO: success %, midpoint cm, heading rad, rotation rad
     ("paper PartNet", 95.0, 2.85, 0.270, 0.306),
     ("paper ShapeNet", 81.0, 3.22, 0.292, 0.338),
@@ -90,12 +89,8 @@ def controller_of(args):
         return control.build(args.baseline, args.hand)
     if args.policy == control.PD:
         raise GraspXLError("--policy pd: for the PD baseline use --baseline pd --hand H")
-    if args.policy == SHIPPED:
-        hand = args.hand or control.DEFAULT_HAND
-        shipped = control.shipped_policy_dir(hand)
-        if not (shipped.is_dir() and any(shipped.iterdir())):
-            raise CheckpointError(f"no shipped policy for {hand!r} (looked in {shipped})")
-        return control.build("policy", hand, shipped)
+    if args.policy == control.SHIPPED:
+        return control.shipped(args.hand)
     return control.build("policy", args.hand, args.policy)
 
 

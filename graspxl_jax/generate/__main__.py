@@ -1,5 +1,6 @@
-"""``python -m graspxl_jax.generate --policy (DIR | pd) --objects SRC... --per-object K --out DIR
-[--shard-size S] [--batch B] [--ray [ADDRESS]] [--seed S] [--hand H] [--set key=value ...]``.
+"""``python -m graspxl_jax.generate [--policy DIR|shipped|pd] --objects SRC... --per-object K
+--out DIR [--shard-size S] [--batch B] [--ray [ADDRESS]] [--seed S] [--hand H]
+[--set key=value ...]``.
 
 Generates a grasp-motion dataset: prepares the objects (local pool or Ray), samples K
 objectives per object, rolls out grasp + hold + lift sequences in device batches sharded over
@@ -40,9 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--policy",
-        required=True,
-        metavar="DIR|pd",
-        help="run or checkpoint directory, or 'pd' for the PD baseline",
+        default="shipped",
+        metavar="DIR|shipped|pd",
+        help="run or checkpoint directory, 'shipped' (the hand's shipped policy; the "
+        "default), or 'pd' for the PD baseline",
     )
     p.add_argument("--hand", help="hand (needed with pd; a policy's must match)")
     p.add_argument("--objects", nargs="+", required=True, help="list files, folders, names")
@@ -154,7 +156,10 @@ def run(args) -> dict:
     _check(args)
     process, n_processes, barrier = _distributed(args)
     enable_compile_cache()  # reruns and other hosts reuse compiles
-    choice = control.build("policy", args.hand, args.policy)  # "pd": the PD baseline
+    if args.policy == control.SHIPPED:
+        choice = control.shipped(args.hand)  # never the PD fallback
+    else:
+        choice = control.build("policy", args.hand, args.policy)  # "pd": the PD baseline
     hand = choice.spec
     cfg = choice.env_config()
     apply_overrides(cfg, args.set)

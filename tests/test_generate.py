@@ -162,7 +162,10 @@ def test_sequence_keys_match_evaluation():
     np.testing.assert_array_equal(sequence_keys(5, ids, trials), trial_keys(5, ids, trials))
 
 
-def test_bad_arguments(inputs, tmp_path, capsys):
+def test_bad_arguments(inputs, tmp_path, capsys, monkeypatch):
+    from graspxl_jax.control import choice
+
+    monkeypatch.setattr(choice, "POLICIES_DIR", tmp_path / "policies")  # none shipped
     _, args = inputs
     out = ["--out", str(tmp_path / "x")]
     for bad, message in [

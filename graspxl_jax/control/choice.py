@@ -116,6 +116,11 @@ class ControllerChoice:
             return pd_controller(env.unwrapped.scene, env.unwrapped.config, self.baseline)
         if self.policy.plans:
             return self._plan_controller(env)
+        if env.unwrapped.plan_size:
+            raise CheckpointError(
+                f"policy {self.policy.path} is not a grasp-plan policy; this env's actions "
+                "include a plan (plan.enabled): leave it off"
+            )
         if env.observation_size != self.policy.observation_size:
             raise CheckpointError(
                 f"policy {self.policy.path} takes {self.policy.observation_size} observations; "

@@ -54,6 +54,12 @@ def plan_size(n_fingers: int) -> int:
     return 7 + int(n_fingers)
 
 
+def plan_names(fingertips) -> tuple[str, ...]:
+    """Names of the plan's values, in order, for a hand with these fingertip site names."""
+    fingers = tuple(f"closure_{tip.removeprefix('tip_')}" for tip in fingertips)
+    return ("mid_x", "mid_y", "mid_z", "turn_x", "turn_y", "turn_z", *fingers, "press")
+
+
 def split_plan(plan: jax.Array, n_fingers: int) -> Plan:
     """``(P,)`` -> `Plan`, clipped to [-1, 1]."""
     p = jnp.clip(plan, -1.0, 1.0)

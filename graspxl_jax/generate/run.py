@@ -27,6 +27,7 @@ import numpy as np
 from tqdm import tqdm
 
 from graspxl_jax.env.config import episode_steps, migrate
+from graspxl_jax.env.plan import plan_size
 from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
@@ -143,13 +144,20 @@ def _shard_arrays(
     return out
 
 
-def _empty_arrays(scene, n_frames: int) -> dict[str, np.ndarray]:
-    """Zero-length shard arrays of the right trailing shapes (a shard without sequences)."""
+def _action_size(scene, cfg) -> int:
+    """The env's action size: the actuators, then a grasp plan's values where it has one."""
+    fingers = len(scene.index.fingertip_site_ids)
+    return int(scene.mj_model.nu) + (plan_size(fingers) if cfg.plan.enabled else 0)
+
+
+def _empty_arrays(scene, n_frames: int, action_size: int) -> dict[str, np.ndarray]:
+    """Zero-length shard arrays of the right trailing shapes (a shard without sequences);
+    ``action_size``: the env's (the actuators, and a grasp plan's values after them)."""
     m, n_links = scene.mj_model, len(scene.index.link_body_ids)
     tail = dict(
         qpos=(m.nq,),
         ctrl=(m.nu,),
-        action=(m.nu,),
+        action=(action_size,),
         wrist_pos=(3,),
         wrist_quat=(4,),
         object_pos=(3,),
@@ -314,7 +322,7 @@ def _write_batch(job, inputs: BatchInputs, done, programs, scene, stats, bar, pa
         if n:
             arrays = _shard_arrays(inputs, rows, frames, final, objective)
         else:
-            arrays = _empty_arrays(scene, job.n_steps + 1)
+            arrays = _empty_arrays(scene, job.n_steps + 1, _action_size(scene, job.cfg))
         meta = dict(
             sequences=[seq.start, seq.stop],
             n=len(rows),

@@ -14,6 +14,7 @@ import numpy as np
 
 from graspxl_jax.env import WorldBatch
 from graspxl_jax.env.objectives import Objective
+from graspxl_jax.env.plan import plan_names
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS
 from graspxl_jax.rollout.simulate import FRAME_METRICS
@@ -73,6 +74,10 @@ def build_motion(
         wrist_joint_names=np.array(WRIST_JOINTS),
         link_names=_names(m, idx.link_body_ids, "body"),
         actuator_names=np.array([m.actuator(i).name.removeprefix(HAND_PREFIX) for i in nu]),
+        # A grasp-plan env's actions end with the plan (`graspxl_jax.env.plan`): its names.
+        plan_names=np.array(
+            plan_names(scene.hand.fingertips) if env.unwrapped.plan_size else (), dtype=str
+        ),
         objective_heading=np.asarray(objective.heading, np.float32),
         objective_roll=np.asarray(objective.roll, np.float32),
         objective_midpoint=np.asarray(objective.midpoint, np.float32),

@@ -19,7 +19,7 @@ from ml_collections import config_dict
 
 from graspxl_jax import control
 from graspxl_jax.control import ControllerChoice
-from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env, migrate
+from graspxl_jax.env import WorldBatch, default_config, episode_steps, make_batched_env, migrate
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.hands import HandSpec
@@ -206,6 +206,15 @@ def replay(simulator: Simulator, motion: dict) -> dict[str, np.ndarray]:
     return {k: np.swapaxes(v, 0, 1) for k, v in frames.items()}
 
 
+def _stored_config(env: dict) -> config_dict.ConfigDict:
+    """A saved motion's env config: the defaults updated with what it stored (older motions:
+    the flat layout, migrated; groups added since, e.g. ``plan``, at their defaults)."""
+    cfg = default_config(env.get("phase", "free"))
+    with cfg.unlocked():
+        cfg.update(migrate(env))
+    return cfg
+
+
 def simulator_for(motion: dict, cache_dir=None) -> Simulator:
     """A simulator rebuilt from a saved motion's metadata (hand, object, selector, config, K,
     and the controller it recorded, whose actions `replay` ignores)."""
@@ -221,7 +230,7 @@ def simulator_for(motion: dict, cache_dir=None) -> Simulator:
         user=UserObjective(),
         num=int(motion["qpos"].shape[0]),
         seed=int(meta["seed"]),
-        config=config_dict.ConfigDict(migrate(meta["env_config"])),  # older motions: flat
+        config=_stored_config(meta["env_config"]),
         backend=meta.get("backend", "mjx"),  # motions saved before the native backend: mjx
     )
     return build(inputs, cache_dir)[1]

@@ -64,6 +64,7 @@ def _flat(grouped: dict) -> dict:
 def test_a_stored_flat_env_config_migrates_to_the_grouped_default():
     want = train_config("mano").env.to_dict()
     want["reward"].update(object_speed_cap=1.0, object_spin_cap=10.0)
+    del want["plan"]  # a group added after the flat layout: the caller fills its defaults
     assert migrate(STORED_ENV) == want
     assert migrate(want) == want  # a grouped config comes back as it is
 
@@ -74,7 +75,7 @@ def test_the_whole_flat_env_config_migrates(phase):
     them, ``guidance`` a bool) migrates to `default_config`'s, every key covered."""
     grouped = default_config(phase).to_dict()
     flat = _flat(grouped)
-    assert set(flat) == set(FLAT_KEYS) | {"phase", "reward", "objective"}
+    assert set(flat) == set(FLAT_KEYS) | {"phase", "reward", "objective", "plan"}
     assert flat["guidance"] is True and set(flat["reward"]) == {"scales"}
     assert migrate(flat) == grouped
 
@@ -88,7 +89,8 @@ def test_a_stored_flat_run_config_reads_back_grouped():
     cfg = config_from_dict(stored)
     assert cfg.env.reward.object_spin_cap == 10.0 and cfg.env.reward.object_speed_cap == 1.0
     assert cfg.env.guidance.press == 0.015 and cfg.env.episode.lift_steps == 50
-    assert cfg.env.to_dict() == migrate(STORED_ENV)
+    assert cfg.env.to_dict() == {**migrate(STORED_ENV), "plan": default_config().plan.to_dict()}
+    assert not cfg.env.plan.enabled  # a run made before the plan existed: no plan
     for key in ("impratio", "finger_guidance", "wrist_action_frame", "guidance_press"):
         del stored["env"][key]
     old = config_from_dict(stored).env

@@ -76,6 +76,18 @@ train-cpu: setup
 	    --steps 24000000 --set $(CPU_SET) --out $(CPU_RUN) --max-minutes $(MINUTES); \
 	fi
 
+# A grasp-plan run (one decision per episode; docs/training.md, "Grasp-plan policies") on the
+# CPU, 20 480-episode chunks, stopping after MINUTES; the same command resumes it.
+PLAN_RUN ?= runs/$(HAND)-plan
+.PHONY: train-plan
+train-plan: setup
+	@if [ -f $(PLAN_RUN)/manifest.json ]; then \
+	  $(BIN)/python -m graspxl_jax.train --resume $(PLAN_RUN) --backend native --max-minutes $(MINUTES); \
+	else \
+	  $(BIN)/python -m graspxl_jax.train --hand $(HAND) --plan --backend native --objects objects/train.txt \
+	    --set curriculum.chunk_steps=20480 --out $(PLAN_RUN) --max-minutes $(MINUTES); \
+	fi
+
 # Our own hands' MJCF files (hands/mano, hands/faive) from their builders.
 .PHONY: hands
 hands: setup

@@ -42,6 +42,14 @@ def mat_to_rotvec(r: jax.Array) -> jax.Array:
     return jnp.where(sin > 1e-3, regular, jnp.where(cos > 0, anti, near_pi))
 
 
+def rotvec_to_mat(v: jax.Array) -> jax.Array:
+    """``(3,)`` axis * angle -> ``(3, 3)`` rotation (Rodrigues); the zero vector gives I."""
+    angle = jnp.sqrt(v @ v + 1e-12)
+    k = v / angle
+    kx = jnp.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return jnp.eye(3) + jnp.sin(angle) * kx + (1.0 - jnp.cos(angle)) * kx @ kx
+
+
 def perpendicular(v: jax.Array) -> jax.Array:
     """A unit vector perpendicular to unit ``v`` ``(3,)``: world z x v, or world x x v if v ~ z.
 

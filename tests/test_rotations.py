@@ -127,3 +127,19 @@ def test_mat_to_rotvec_exact_cases():
     for axis in np.eye(3):
         _check_rotvec(Rotation.from_rotvec(np.pi * axis))
         _check_rotvec(Rotation.from_rotvec(0.5 * np.pi * axis))
+
+
+_from_rotvec = jax.jit(rot.rotvec_to_mat)
+
+
+@SETTINGS
+@given(units, st.floats(0.0, 3.1))
+def test_rotvec_to_mat_matches_scipy_and_inverts(axis, angle):
+    v = np.float32(angle) * axis.astype(np.float32)
+    got = np.asarray(_from_rotvec(jnp.asarray(v)))
+    np.testing.assert_allclose(got, Rotation.from_rotvec(v).as_matrix(), atol=1e-5)
+    np.testing.assert_allclose(np.asarray(_rotvec(jnp.asarray(got))), v, atol=1e-4)
+
+
+def test_rotvec_to_mat_zero_is_identity():
+    np.testing.assert_allclose(np.asarray(_from_rotvec(jnp.zeros(3))), np.eye(3), atol=1e-6)

@@ -123,19 +123,11 @@ def guidance_goal(goal: Objective, plan: Plan, cfg) -> Objective:
     p = cfg.plan
     frame = rot.heading_roll_frame(goal.heading, goal.roll)
     midpoint = goal.midpoint + frame @ (plan.mid * p.mid_scale)
-    turned = frame @ _rotvec_to_mat(plan.rot * p.rot_scale)
+    turned = frame @ rot.rotvec_to_mat(plan.rot * p.rot_scale)
     still = jnp.all(plan.rot == 0)  # no turn: the goal's own heading and roll, bit for bit
     heading = jnp.where(still, goal.heading, turned[:, 0])
     roll = jnp.where(still, goal.roll, rot.roll_about(turned[:, 0], turned[:, 1]))
     return goal._replace(midpoint=midpoint, heading=heading, roll=roll)
-
-
-def _rotvec_to_mat(v: jax.Array) -> jax.Array:
-    """Rodrigues: ``(3,)`` rotation vector -> ``(3, 3)``."""
-    angle = jnp.sqrt(v @ v + 1e-12)
-    k = v / angle
-    kx = jnp.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return jnp.eye(3) + jnp.sin(angle) * kx + (1.0 - jnp.cos(angle)) * kx @ kx
 
 
 def plan_observation(obj: ObjectData, goal: Objective, table_top: jax.Array, cfg) -> jax.Array:

@@ -107,7 +107,7 @@ bench-env: setup
 OUT ?= rollout_out
 # Seed of the demo's sampled objective: with the PD fallback (no shipped policy yet) seed 6 is
 # one where it lifts the mug (20 cm; seed 0 lifts nothing). Set it back to 0 with a policy.
-DEMO_SEED ?= 6
+DEMO_SEED ?= 0
 
 # The rollout on its defaults (shipped MANO policy, else the PD baseline; procedural:mug-0000;
 # one sampled objective, seed $(DEMO_SEED)): motion, metrics, MP4 + GIF and the GraspXL layout in $(OUT)/.

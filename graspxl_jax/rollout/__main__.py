@@ -28,7 +28,10 @@ def run(args) -> dict:
     s = result.summary["summary"]
     stable = [w for w in result.summary["worlds"] if not w["unstable"]]
     lift = max((w["max_lift_m"] for w in stable), default=0.0)
-    who = result.summary["controller"]["controller"]
+    ctrl = result.summary["controller"]
+    who = ctrl["controller"]
+    if who == "policy":  # which policy: its folder and training steps
+        who = f"policy {ctrl['policy']}, {ctrl['steps_done']} steps"
     blew = f", {s['n_unstable']} blew up (physics)" if s["n_unstable"] else ""
     print(
         f"{inputs.choice.hand} / {result.asset.name}: {s['n_success']} of {s['n']} "

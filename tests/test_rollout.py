@@ -1,7 +1,7 @@
 """``python -m graspxl_jax.rollout`` on the CPU: motion.npz, replay, exports, errors.
 
 One in-process CLI run (MANO, a one-piece box mesh through the objects pipeline into a
-temporary cache, K = 2 objectives, 8-step episodes, the PD fallback) compiles the batch once;
+temporary cache, K = 2 objectives, 8-step episodes, the PD baseline) compiles the batch once;
 the replay rebuilds the simulator from the saved file, whose programs are the same, so it
 reuses that compile through the persistent cache. The error tests compile nothing.
 """
@@ -43,8 +43,9 @@ def run(tmp_path_factory):
     box = tmp / "box.obj"
     trimesh.creation.box(extents=(0.06, 0.06, 0.1)).export(box)
     out, cache = tmp / "out", tmp / "cache"
-    argv = ["--object", str(box), "--num", str(K), "--seed", "3", "--out", str(out)]
-    argv += ["--object-cache", str(cache), "--no-progress", "--export-meshes", "glb", *SHORT]
+    argv = ["--object", str(box), "--policy", "pd", "--num", str(K), "--seed", "3"]
+    argv += ["--out", str(out), "--object-cache", str(cache), "--no-progress"]
+    argv += ["--export-meshes", "glb", *SHORT]
     assert main(argv) == 0
     return out, cache
 

@@ -23,6 +23,7 @@ import math
 import os
 import pathlib
 import shutil
+import warnings
 from typing import Any
 
 import flax.serialization
@@ -164,7 +165,11 @@ def load_params(path: pathlib.Path, template):
     if (path / CHUNK_MANIFEST).is_file():
         _check_files(path, read_json(path / CHUNK_MANIFEST))
     try:
-        raw = ocp.PyTreeCheckpointer().restore(path.resolve())
+        with warnings.catch_warnings():
+            # Orbax warns on every restore without a sharding (ours: host arrays), on the
+            # user's stderr, ahead of a CLI's own messages.
+            warnings.filterwarnings("ignore", message="Sharding info not provided")
+            raw = ocp.PyTreeCheckpointer().restore(path.resolve())
     except Exception as e:  # orbax raises many types for missing or damaged files
         raise CheckpointError(f"cannot read the params of checkpoint {path}: {e}") from None
     try:

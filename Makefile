@@ -105,8 +105,8 @@ bench-env: setup
 
 .PHONY: demo test-notebooks app
 OUT ?= rollout_out
-# Seed of the demo's sampled objective: with the PD fallback (no shipped policy yet) seed 6 is
-# one where it lifts the mug (20 cm; seed 0 lifts nothing). Set it back to 0 with a policy.
+# Seed of the demo's sampled objective: 0, the default, with the shipped MANO policy (which
+# lifts the mug 20 cm on it).
 DEMO_SEED ?= 0
 
 # The rollout on its defaults (shipped MANO policy, else the PD baseline; procedural:mug-0000;

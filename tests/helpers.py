@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from graspxl_jax.env import ObjectData, default_config, make_batched_env
+from graspxl_jax.env import ObjectData, build_worlds, default_config, world_scene
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.objects.asset import ObjectAsset
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 
 def rodrigues(v) -> np.ndarray:
@@ -100,10 +100,12 @@ def small_env(
 ):
     """``(scene, env)``: a `WorldBatch` of ``n_worlds`` worlds of ``hand`` over ``assets``."""
     spec = hand_spec(hand)
-    scene = build_scene(spec, spec.build(), SceneConfig(n_pieces=n_pieces))
+    scene = world_scene(spec, SceneConfig(n_pieces=n_pieces))
     assets = assets if assets is not None else [box_asset()]
     cfg = config if config is not None else default_config()
-    return scene, make_batched_env(scene, assets, n_worlds, cfg, backend=backend, threads=1)
+    return scene, build_worlds(
+        scene.hand, assets, n_worlds, cfg, scene=scene, backend=backend, threads=1
+    )
 
 
 def poison_qvel(d, poison):

@@ -110,13 +110,15 @@ def test_a_checkpoint_that_does_not_fit_the_network(
 def test_a_policy_for_another_observation_size_is_refused_by_the_env(tmp_path):
     """A sound checkpoint whose network takes 5 observations, given a real env (the tiny test
     hand's, whose observations are many more): refused before any action is computed."""
-    from graspxl_jax.env import default_config, make_batched_env
+    from graspxl_jax.env import build_worlds, default_config, world_scene
     from graspxl_jax.hands import resolve_hand
-    from graspxl_jax.scene.build import SceneConfig, build_scene
+    from graspxl_jax.scene.build import SceneConfig
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    env = make_batched_env(scene, [box_asset()], 1, default_config("free"), backend="native")
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
+    env = build_worlds(
+        scene.hand, [box_asset()], 1, default_config("free"), scene=scene, backend="native"
+    )
     assert env.observation_size != OBS
     choice = control.build(policy=str(_checkpoint(tmp_path / "policy")))
     with pytest.raises(

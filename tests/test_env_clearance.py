@@ -9,14 +9,15 @@ from graspxl_jax import rotations as rot
 from graspxl_jax.bench.clearance import table_penetration
 from graspxl_jax.env.objectives import Objective, table_clearance
 from graspxl_jax.env.poses import hand_extent
+from graspxl_jax.env.worlds import world_scene
 from graspxl_jax.hands import resolve_hand
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 
 @pytest.fixture(scope="module")
 def mano_scene():
     hand = resolve_hand("mano")
-    return build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    return world_scene(hand, SceneConfig(n_pieces=1))
 
 
 def test_table_clearance_is_the_open_hands_table_penetration(mano_scene):

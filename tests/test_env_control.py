@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from helpers import box_asset
 
-from graspxl_jax.env import default_config, guidance, make_batched_env
+from graspxl_jax.env import build_worlds, default_config, guidance, world_scene
 from graspxl_jax.hands import resolve_hand
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 STEPS = 150
 OPEN_STEPS = 10  # world 2 opens its fingers at full action for these first steps
@@ -31,8 +31,8 @@ def free_air_run():
     """
     cfg = default_config("fixed")
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    env = make_batched_env(scene, [box_asset()], 3, cfg, backend="native", threads=1)
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
+    env = build_worlds(scene.hand, [box_asset()], 3, cfg, scene=scene, backend="native", threads=1)
     keys = jnp.stack([jax.random.split(jax.random.PRNGKey(0), 2)[1]] * 3)
     objective = jax.jit(env.reset)(keys).info["objective"]
     free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
@@ -101,7 +101,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     ``lift_height`` and the hand follows it (in free air); an object left at rest then costs
     its velocity relative to the rising target. Phase `fixed` has no lift."""
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     cfg = default_config("free")
     e = cfg.episode
     e.grasp_steps, e.hold_steps, e.lift_steps = 40, 0, 20
@@ -110,7 +110,7 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     cfg.physics.impratio = 1.0
     cfg.guidance.fingers = False  # the tiny hand's midpoint (its fingertips) moves as it closes
     cfg.guidance.press = 0.0  # settle on the target itself
-    env = make_batched_env(scene, [box_asset()], 1, cfg, backend="native", threads=1)
+    env = build_worlds(scene.hand, [box_asset()], 1, cfg, scene=scene, backend="native", threads=1)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)[1][None]
     objective = jax.jit(env.reset)(keys).info["objective"]
     free_air = objective._replace(midpoint=objective.midpoint - 0.1 * objective.heading)
@@ -137,9 +137,12 @@ def test_the_lift_raises_the_target_in_phase_free_only():
     np.testing.assert_array_equal(
         last.info["targets"][:, fingers], state.info["targets"][:, fingers]
     )
-    assert env.observation_size == make_batched_env(scene, [box_asset()], 1).observation_size - 1
+    assert (
+        env.observation_size
+        == build_worlds(scene.hand, [box_asset()], 1, scene=scene).observation_size - 1
+    )
 
-    fixed = make_batched_env(scene, [box_asset()], 1, default_config("fixed"))
+    fixed = build_worlds(scene.hand, [box_asset()], 1, default_config("fixed"), scene=scene)
     assert float(guidance.lift(jnp.int32(1000), fixed.env.config)) == 0.0
 
 
@@ -152,7 +155,7 @@ def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
     from graspxl_jax.physics import mjx_backend
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     seen = []
 
     def step(m, d):
@@ -164,9 +167,9 @@ def test_the_env_steps_its_model_at_the_configured_impratio(monkeypatch):
     for ratio in (1.0, 18.0):
         cfg = default_config("free")
         cfg.physics.impratio = ratio
-        env = make_batched_env(scene, [box_asset()], 1, cfg, backend="mjx").env
+        env = build_worlds(scene.hand, [box_asset()], 1, cfg, scene=scene, backend="mjx").env
         env.physics.step(scene.mjx_model, data, data.ctrl, hold=False)
-        native = make_batched_env(scene, [box_asset()], 1, cfg, backend="native").env
+        native = build_worlds(scene.hand, [box_asset()], 1, cfg, scene=scene, backend="native").env
         assert [m.opt.impratio for m in native.physics.models] == [ratio]
     assert float(scene.mjx_model.opt.impratio) == 1.0
     assert seen == [1.0, 18.0]  # one trace of the substep scan per env

@@ -30,10 +30,10 @@ import pytest
 from helpers import box_asset, rodrigues
 
 from graspxl_jax import rotations as rot
-from graspxl_jax.env import default_config, make_batched_env, static_maps
+from graspxl_jax.env import build_worlds, default_config, static_maps, world_scene
 from graspxl_jax.evaluate import metrics as eval_metrics
 from graspxl_jax.hands import resolve_hand
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 pytestmark = pytest.mark.xdist_group("env-metrics")
 
@@ -52,12 +52,12 @@ def metric_step() -> dict:
     state the step starts from, float32 values), ``objective`` (world 0's), ``graspable``
     (its mask), ``metrics`` and ``done`` of the step, the batch and the scene."""
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     cfg = default_config("free")
     cfg.episode.start_distance = 0.0
     cfg.episode.ctrl_dt = float(scene.mj_model.opt.timestep)  # one substep per control step
     box = box_asset(half=tuple(HALF))
-    env = make_batched_env(scene, [box], 3, cfg, backend="native", threads=1)
+    env = build_worlds(scene.hand, [box], 3, cfg, scene=scene, backend="native", threads=1)
     genv, idx = env.unwrapped, scene.index
     state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(0), 3))
 

@@ -9,15 +9,16 @@ from helpers import box_asset, capsule_asset
 from graspxl_jax import rotations as rot
 from graspxl_jax.env import batch as env_batch
 from graspxl_jax.env.config import IMPRATIO
+from graspxl_jax.env.worlds import world_scene
 from graspxl_jax.hands import resolve_hand
 from graspxl_jax.scene.batch import build_object_batch
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 
 @pytest.fixture(scope="module")
 def scene():
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    return build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    return world_scene(hand, SceneConfig(n_pieces=1))
 
 
 def _rest(scene, asset):

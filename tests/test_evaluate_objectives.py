@@ -236,11 +236,12 @@ def test_pd_controller_closes_near_the_target_or_late():
 
     from graspxl_jax.control import pd_controller, pd_env_config
     from graspxl_jax.env import default_config
+    from graspxl_jax.env.worlds import world_scene
     from graspxl_jax.hands import resolve_hand
-    from graspxl_jax.scene.build import SceneConfig, build_scene
+    from graspxl_jax.scene.build import SceneConfig
 
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     cfg = default_config("free")
     baseline = PDBaseline(press=0.002, close_distance=0.03, close_latest=0.8)
     with pytest.raises(ValueError, match="guidance.fingers"):

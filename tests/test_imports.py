@@ -10,6 +10,10 @@ layer and those below it, lazily (inside a function) or not. The one exception: 
 Stored configs have one reader, `graspxl_jax.config.stored`: no module outside the config
 package migrates one or builds a config from stored data itself
 (`test_stored_configs_have_one_reader`).
+
+Worlds have one builder, `graspxl_jax.env.worlds`: no other module (tests included) builds a
+`GraspEnv` or a `WorldBatch` or compiles a scene to run worlds in, and nothing writes a world onto
+an env (`test_worlds_have_one_builder`).
 """
 
 from __future__ import annotations
@@ -213,4 +217,68 @@ def test_the_reader_rule_sees_each_kind_of_violation(tmp_path, monkeypatch, sour
     (fake / "evaluate" / "bad.py").write_text(source + "\n")
     monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
     found = _stored_config_violations(fake / "evaluate" / "bad.py")
+    assert any(expected in v for v in found), found
+
+
+# -- one world builder ----------------------------------------------------------------------
+TESTS = PACKAGE.parent / "tests"
+BUILDER = "env/worlds.py"
+# Modules that compile a scene for what it is, not to run worlds in it (the scene's own tests).
+SCENE_USERS = {"tests/test_scene.py", "tests/test_hand_mano.py", "tests/test_hands.py"}
+BUILT_ONLY_THERE = ("GraspEnv", "WorldBatch", "make_batched_env")
+
+
+def _world_violations(path: pathlib.Path, rel: str) -> list[str]:
+    """What breaks the one-builder rule in ``path`` (``rel``: its name in the report)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Call):
+            func = node.func
+            called = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", None)
+            if called in BUILT_ONLY_THERE:
+                out.append(f"{rel}:{node.lineno}: calls {called}; build worlds with build_worlds")
+            if called == "build_scene" and rel not in SCENE_USERS and rel != "scene/build.py":
+                out.append(f"{rel}:{node.lineno}: compiles a scene; use env.worlds.world_scene")
+        targets = node.targets if isinstance(node, ast.Assign) else []
+        for t in targets:
+            for leaf in t.elts if isinstance(t, ast.Tuple) else [t]:
+                if isinstance(leaf, ast.Attribute) and leaf.attr in ("_world", "_object"):
+                    out.append(f"{rel}:{node.lineno}: writes .{leaf.attr} onto an env")
+    return out
+
+
+def _builder_violations() -> list[str]:
+    bad = []
+    for path in _modules():
+        rel = path.relative_to(PACKAGE).as_posix()
+        if rel not in (BUILDER, "env/batch.py", "scene/batch.py"):
+            bad += _world_violations(path, rel)
+    for path in sorted(TESTS.glob("*.py")):
+        rel = f"tests/{path.name}"
+        if rel != "tests/test_imports.py":
+            bad += _world_violations(path, rel)
+    return bad
+
+
+def test_worlds_have_one_builder():
+    """`graspxl_jax.env.worlds.build_worlds` builds every command's and test's worlds, and
+    its `world_scene` their scenes (the scene's own tests aside); no module patches a world onto
+    an env."""
+    bad = _builder_violations()
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize(
+    ("source", "expected"),
+    [
+        ("env = WorldBatch(genv, batch, objects)", "calls WorldBatch"),
+        ("env = GraspEnv(scene, obj)", "calls GraspEnv"),
+        ("s = build_scene(hand, hand.build())", "compiles a scene"),
+        ("env._world, env._object = model, obj", "writes ._world"),
+    ],
+)
+def test_the_builder_rule_sees_each_kind_of_violation(tmp_path, source, expected):
+    bad = tmp_path / "bad.py"
+    bad.write_text(source + "\n")
+    found = _world_violations(bad, "evaluate/bad.py")
     assert any(expected in v for v in found), found

@@ -121,8 +121,8 @@ SWAPS = [
 def test_two_swapped_observation_blocks_fail(monkeypatch, a, b):
     original = GraspEnv._observe
 
-    def observe(self, f, progress, closing):
-        obs = original(self, f, progress, closing)
+    def observe(self, f, mass, progress, closing):
+        obs = original(self, f, mass, progress, closing)
         layout = blocks(*sizes(self), closing=self.config.guidance.fingers)
         parts, start = {}, 0
         for name, n in layout:
@@ -141,7 +141,7 @@ def test_world_frame_observations_fail(monkeypatch):
     monkeypatch.setattr(
         GraspEnv,
         "_observe",
-        lambda self, f, p, c: original(self, f._replace(hand_frame=jnp.eye(3)), p, c),
+        lambda self, f, m, p, c: original(self, f._replace(hand_frame=jnp.eye(3)), m, p, c),
     )
     with pytest.raises(AssertionError):
         check_observation_layout(env_with(default_config("free")))
@@ -150,12 +150,12 @@ def test_world_frame_observations_fail(monkeypatch):
 def test_distance_features_that_ignore_their_switch_fail(monkeypatch):
     original = GraspEnv._observe
 
-    def observe(self, f, progress, closing):  # the distance blocks always on
+    def observe(self, f, mass, progress, closing):  # the distance blocks always on
         keep = self._cfg
         self._cfg = config_dict.ConfigDict(keep.to_dict())
         self._cfg.observation.distance_features = True
         try:
-            return original(self, f, progress, closing)
+            return original(self, f, mass, progress, closing)
         finally:
             self._cfg = keep
 

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from helpers import ORACLE_HAND, _oracle_assets, box_asset, capsule_asset, rollout
 
-from graspxl_jax.env import default_config, make_batched_env, static_maps
+from graspxl_jax.env import build_worlds, default_config, static_maps, world_scene
 from graspxl_jax.errors import GraspXLError, SceneError
 from graspxl_jax.hands import resolve_hand
 from graspxl_jax.physics import NativePhysics, native_models, resolve_backend
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 pytestmark = pytest.mark.xdist_group(f"env-{ORACLE_HAND}")  # shares the MJX oracle's compile
 
@@ -32,13 +32,20 @@ T = 20  # control steps of the native runs
 @pytest.fixture(scope="module")
 def tiny():
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    return hand, build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    return hand, world_scene(hand, SceneConfig(n_pieces=1))
 
 
 def _env(scene, assets, n_worlds, threads=1, phase="free", assignment=None):
     cfg = default_config(phase)
-    return make_batched_env(
-        scene, assets, n_worlds, cfg, assignment, backend="native", threads=threads
+    return build_worlds(
+        scene.hand,
+        assets,
+        n_worlds,
+        cfg,
+        scene=scene,
+        assignment=assignment,
+        backend="native",
+        threads=threads,
     )
 
 
@@ -90,7 +97,7 @@ def test_backend_names_and_threads_are_checked(tiny):
 
 def test_models_of_different_sizes_are_refused(tiny):
     hand, scene = tiny
-    bigger = build_scene(hand, hand.build(), SceneConfig(n_pieces=2))
+    bigger = world_scene(hand, SceneConfig(n_pieces=2))
     models = native_models(scene, [box_asset()], 10.0) + native_models(bigger, [box_asset()], 10.0)
     with pytest.raises(SceneError, match="different sizes"):
         NativePhysics(scene, models, 2)
@@ -197,7 +204,9 @@ def oracle():
     r = rollout(ORACLE_HAND)
     cfg = default_config()
     cfg.physics.impratio = 1.0  # the oracle's (see helpers.Rollout)
-    native = make_batched_env(r.scene, _oracle_assets(), 2, cfg, backend="native", threads=1)
+    native = build_worlds(
+        r.scene.hand, _oracle_assets(), 2, cfg, scene=r.scene, backend="native", threads=1
+    )
     return r, native
 
 
@@ -318,7 +327,16 @@ def test_worlds_are_isolated_under_hand_contact(tiny):
         cfg.episode.start_distance = 0.05
     assignment = np.array([0, 1, 0])
     envs = {
-        k: make_batched_env(scene, assets, 3, cfg, assignment, backend="native", threads=2)
+        k: build_worlds(
+            scene.hand,
+            assets,
+            3,
+            cfg,
+            scene=scene,
+            assignment=assignment,
+            backend="native",
+            threads=2,
+        )
         for k, assets in (("ab", [a, b]), ("ac", [a, c]), ("bb", [b, b]))
     }
     base = envs["ab"]

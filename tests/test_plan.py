@@ -18,7 +18,7 @@ from helpers import box_asset, object_data, rodrigues
 from graspxl_jax import rotations as rot
 from graspxl_jax.config import apply_overrides, train_config
 from graspxl_jax.control.policy import Policy, policy_controller
-from graspxl_jax.env import GraspEnv, default_config, make_batched_env
+from graspxl_jax.env import GraspEnv, build_worlds, default_config, world_scene
 from graspxl_jax.env.objectives import ObjectData, Objective
 from graspxl_jax.env.plan import (
     Plan,
@@ -40,7 +40,7 @@ from graspxl_jax.env.plan_env import (
 )
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.hands import resolve_hand
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.config import plan_chunks
 from graspxl_jax.train.wrappers import wrap_for_training
@@ -139,7 +139,7 @@ def test_closure_moves_each_fingers_actuators_by_its_span_within_range():
 
 def test_every_mano_actuator_belongs_to_one_finger():
     hand = resolve_hand("mano")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     fingers = finger_of_actuators(scene)
     assert len(fingers) == len(scene.index.finger_actuator_ids) == 45
     # 3 joints x 3 DoF per finger, thumb first (the fingertips' order)
@@ -225,9 +225,16 @@ def _world_cfg(plan: bool):
 def tiny_worlds():
     """The tiny hand over one box, two worlds, with and without the plan (native, 1 thread)."""
     hand = resolve_hand(TINY)
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    make = lambda plan: make_batched_env(  # noqa: E731
-        scene, [box_asset()], 2, _world_cfg(plan), backend="native", threads=1
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
+    make = lambda plan: build_worlds(  # noqa: E731
+        scene.hand,
+        [box_asset()],
+        2,
+        _world_cfg(plan),
+        # noqa: E731
+        scene=scene,
+        backend="native",
+        threads=1,
     )
     return make(False), make(True)
 

@@ -21,6 +21,7 @@ from test_spec_rewards import (
     GROUP,
     env_with,
     features,
+    mass,
     native_step_run,
     sizes,
     spec_env,
@@ -84,7 +85,7 @@ def expected_observation(f, weight: float, progress: float, closing: float | Non
 def distinct_features(genv):
     """Features whose every observed block holds its own values (no two blocks alike)."""
     n_l, n_j, n_u = sizes(genv)
-    weight = float(genv._object.mass) * GRAVITY
+    weight = float(mass(genv)) * GRAVITY
     links = np.arange(n_l)
     return features(
         genv,
@@ -112,7 +113,7 @@ def _split(obs: np.ndarray, layout) -> dict[str, np.ndarray]:
 
 
 def _observe(genv, f, progress=0.25, closing=1.0) -> np.ndarray:
-    fn = jax.jit(lambda f, p, c: genv._observe(f, p, c))  # traced now: sees a patch
+    fn = jax.jit(lambda f, p, c: genv._observe(f, mass(genv), p, c))  # traced now: sees a patch
     return np.asarray(fn(f, jnp.asarray(progress), jnp.asarray(closing)), np.float64)
 
 
@@ -125,7 +126,7 @@ def _compare(got: dict, want: dict) -> None:
 def check_observation_layout(genv) -> None:
     """Every block, in order, equals the spec's value of the distinct features."""
     f = distinct_features(genv)
-    weight = float(genv._object.mass) * GRAVITY
+    weight = float(mass(genv)) * GRAVITY
     layout = blocks(*sizes(genv), closing=genv.config.guidance.fingers)
     obs = _observe(genv, f)
     want = expected_observation(f, weight, 0.25, 1.0 if genv.config.guidance.fingers else None)

@@ -24,10 +24,9 @@ import pytest
 from helpers import box_asset, rodrigues
 
 from graspxl_jax import rotations as rot
-from graspxl_jax.env import Features, Objective, default_config, guidance, make_batched_env
+from graspxl_jax.env import Features, Objective, build_worlds, default_config, guidance
 from graspxl_jax.env.rewards import reward_terms
 from graspxl_jax.hands import resolve_hand
-from graspxl_jax.scene.build import SceneConfig, build_scene
 
 GROUP = "spec-native"  # xdist group of every test that uses the shared env
 pytestmark = pytest.mark.xdist_group(GROUP)
@@ -94,19 +93,22 @@ def spec_env():
     cfg = default_config("free")
     cfg.episode.start_distance = 0.0
     hand = resolve_hand("test_train_learning:TINY_HAND")
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    env = make_batched_env(scene, [box_asset()], 3, cfg, backend="native", threads=1)
+    env = build_worlds(hand, [box_asset()], 3, cfg, backend="native", threads=1)
     return env, env.unwrapped
 
 
 def env_with(cfg) -> object:
-    """A copy of the shared `GraspEnv` with config ``cfg`` and world 0's object, for calling its
-    pure pieces (`_reward`, `_observe`, `_metrics`) eagerly."""
-    env, genv = spec_env()
+    """A copy of the shared `GraspEnv` with config ``cfg``, for calling its pure pieces
+    (`_reward`, `_observe`, `_metrics`) eagerly; its default world holds the batch's one box."""
+    _, genv = spec_env()
     out = copy.copy(genv)
     out._cfg = cfg
-    out._object = jax.tree.map(lambda x: x[0], env.objects)  # a vmapped call leaves tracers
     return out
+
+
+def mass(genv) -> jax.Array:
+    """The mass of the object in ``genv``'s default world (kg)."""
+    return genv.default_world.object.mass
 
 
 def sizes(genv) -> tuple[int, int, int]:
@@ -201,9 +203,9 @@ def native_step_run() -> dict:
         s = env.step(s, jnp.zeros((n, env.action_size)))
 
         def one(i, d, goal):
-            genv._world, genv._object = env.world(i)
-            f = genv._features(genv.physics.readout(d), goal)  # lift_steps 0: goal = objective
-            terms = reward_terms(f, genv._object.mass, fingertip, cfg, jnp.zeros(()), jnp.zeros(3))
+            obj = env.world(i).object
+            f = genv._features(genv.physics.readout(d), obj, goal)  # lift_steps 0: goal = objective
+            terms = reward_terms(f, obj.mass, fingertip, cfg, jnp.zeros(()), jnp.zeros(3))
             return f, terms
 
         f, terms = jax.vmap(one)(s.info["object_index"], s.pipeline_state, objective)
@@ -266,8 +268,8 @@ def check_term_definitions(genv) -> None:
     divided by the number of links; distances weighted x4 at fingertips, normalised by the
     weights' sum and the 10 cm clip squared)."""
     n_l, _, _ = sizes(genv)
-    mass = float(genv._object.mass)
-    cap = FORCE_CAP * mass * GRAVITY
+    mass_kg = float(mass(genv))
+    cap = FORCE_CAP * mass_kg * GRAVITY
     rng = np.random.default_rng(0)
     c_g = (np.arange(n_l) % 2).astype(float)
     c_n = 1.0 - c_g
@@ -291,9 +293,7 @@ def check_term_definitions(genv) -> None:
         displacement=0.5,
     )
     tip = np.asarray(genv._maps.fingertip_link)
-    t = reward_terms(
-        f, genv._object.mass, jnp.asarray(tip), genv.config, jnp.zeros(()), jnp.zeros(3)
-    )
+    t = reward_terms(f, mass(genv), jnp.asarray(tip), genv.config, jnp.zeros(()), jnp.zeros(3))
     t = {k: float(v) for k, v in t.items()}
     w = np.where(tip, FINGERTIP_WEIGHT, 1.0)
     w = w / w.sum()
@@ -334,7 +334,7 @@ def test_object_velocity_penalties_saturate_at_their_caps():
         with c.unlocked():
             c.reward.object_speed_cap, c.reward.object_spin_cap = speed_cap, spin_cap
         f = features(genv, object_vel=vel)
-        t = reward_terms(f, genv._object.mass, tip, c, jnp.zeros(()), jnp.zeros(3))
+        t = reward_terms(f, mass(genv), tip, c, jnp.zeros(()), jnp.zeros(3))
         return float(t["object_velocity"]), float(t["object_spin"])
 
     slow, fast = [0.1, 0.0, 0.0, 1.0, 0.0, 0.0], [3.0, 4.0, 0.0, 0.0, 30.0, 40.0]
@@ -344,7 +344,7 @@ def test_object_velocity_penalties_saturate_at_their_caps():
 
 
 def _reward(genv, **kw) -> float:
-    return float(genv._reward(features(genv, **kw), jnp.zeros(3))[0])
+    return float(genv._reward(features(genv, **kw), mass(genv), jnp.zeros(3))[0])
 
 
 def check_directions(phase: str) -> None:
@@ -356,7 +356,7 @@ def check_directions(phase: str) -> None:
     genv = env_with(default_config(phase))
     spec = SPEC_SCALES[phase]
     n_l, _, _ = sizes(genv)
-    cap = FORCE_CAP * float(genv._object.mass) * GRAVITY
+    cap = FORCE_CAP * float(mass(genv)) * GRAVITY
     base = _reward(genv)
     some = np.array([0.0] + [1.0] * (n_l - 1))
     ones = np.ones(n_l)

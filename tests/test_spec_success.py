@@ -13,7 +13,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_spec_rewards import GROUP, env_with, features, native_step_run, sizes
+from test_spec_rewards import GROUP, env_with, features, mass, native_step_run, sizes
 
 from graspxl_jax.env import default_config
 
@@ -39,7 +39,7 @@ def _success(genv, lift: float, mid_err: float, contact: str) -> float:
         contact_graspable=c_g,
         contact_non_graspable=c_n,
     )
-    _, terms = genv._reward(f, jnp.zeros(3))
+    _, terms = genv._reward(f, mass(genv), jnp.zeros(3))
     return float(genv._metrics(f, terms)["success"])
 
 

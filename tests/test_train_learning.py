@@ -136,14 +136,14 @@ def episode_rewards(cfg, box, policy, key):
 
     from graspxl_jax.config import env_config
     from graspxl_jax.control.policy import policy_controller
-    from graspxl_jax.env import make_batched_env
+    from graspxl_jax.env import build_worlds, world_scene
     from graspxl_jax.hands import resolve_hand
-    from graspxl_jax.scene.build import SceneConfig, build_scene
+    from graspxl_jax.scene.build import SceneConfig
 
     hand = resolve_hand(cfg.hand)
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
-    env = make_batched_env(
-        scene, [box], cfg.ppo.num_envs, env_config(cfg, "fixed"), backend="native"
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
+    env = build_worlds(
+        scene.hand, [box], cfg.ppo.num_envs, env_config(cfg, "fixed"), scene=scene, backend="native"
     )
     n, fingers = env.n_worlds, list(scene.index.finger_actuator_ids)
 

@@ -26,8 +26,9 @@ import numpy as np
 from graspxl_jax.env.config import default_config
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.env.poses import open_pose, wrist_pose
+from graspxl_jax.env.worlds import world_scene
 from graspxl_jax.hands import import_hand
-from graspxl_jax.scene.build import Scene, SceneConfig, build_scene
+from graspxl_jax.scene.build import Scene, SceneConfig
 
 
 def table_penetration(scene: Scene, objective: Objective, distance: float) -> tuple[float, float]:
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     objectives = json.load(open(args.eval_json))["objectives"]
     hand = import_hand(args.hand)
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     goals = [
         Objective(*(jnp.asarray(o[k]) for k in ("heading", "roll", "midpoint")), None)
         for o in objectives

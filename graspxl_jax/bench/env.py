@@ -18,12 +18,12 @@ import jax.numpy as jnp
 
 from graspxl_jax.cli import add_backend_arguments, add_set_argument, fail
 from graspxl_jax.config import apply_overrides, env_config, scene_config, train_config
-from graspxl_jax.env import default_config, make_batched_env
+from graspxl_jax.env import build_worlds, default_config, world_scene
+from graspxl_jax.env.worlds import DEFAULT_BACKEND
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.objects.synthetic import synthetic_assets
 from graspxl_jax.provenance import machine_record
-from graspxl_jax.scene.build import build_scene
 
 
 def bench_config(hand: str, overrides: Sequence[str] = (), phase: str = "fixed"):
@@ -74,7 +74,7 @@ def bench_env(
     batch: int,
     n_pieces: int,
     overrides: Sequence[str] = (),
-    backend: str = "mjx",
+    backend: str = DEFAULT_BACKEND,
     threads: int | None = None,
     phase: str = "fixed",
 ):
@@ -83,10 +83,10 @@ def bench_env(
     ``overrides`` (`bench_config`), on ``backend`` (``threads``: the native backend's)."""
     info = hand_spec(hand)
     cfg = bench_config(hand, overrides, phase)
-    scene = build_scene(info, info.build(), scene_config(cfg, n_pieces))
+    scene = world_scene(info, scene_config(cfg, n_pieces))  # P slots, whatever the assets
     assets = synthetic_assets(n_objects, n_pieces)
-    return make_batched_env(
-        scene, assets, batch, env_config(cfg, phase), backend=backend, threads=threads
+    return build_worlds(
+        info, assets, batch, env_config(cfg, phase), scene=scene, backend=backend, threads=threads
     )
 
 
@@ -115,7 +115,7 @@ def run(
     profile: bool = False,
     timing_lock: str | None = None,
     overrides: Sequence[str] = (),
-    backend: str = "mjx",
+    backend: str = DEFAULT_BACKEND,
     threads: int | None = None,
     phase: str = "fixed",
 ) -> dict:

@@ -38,7 +38,7 @@ def rollout_bench(
     seed: int = 0,
     timing_lock: str | None = None,
     overrides: tuple[str, ...] = (),
-    backend: str = "mjx",
+    backend: str = "auto",  # graspxl_jax.env.worlds.DEFAULT_BACKEND
     threads: int | None = None,
 ) -> dict:
     """Time the generator's program on ``batch`` worlds; see the module docstring.
@@ -55,13 +55,12 @@ def rollout_bench(
     from graspxl_jax.bench.env import bench_config, exclusive
     from graspxl_jax.config import apply_overrides, env_config, scene_config
     from graspxl_jax.control import pd_controller, pd_env_config
-    from graspxl_jax.env import episode_steps, make_batched_env
+    from graspxl_jax.env import build_worlds, episode_steps, world_scene
     from graspxl_jax.evaluate.metrics import STEP_KEYS, final_metrics
     from graspxl_jax.generate.batch import make_sampler, sequence_keys
     from graspxl_jax.generate.program import Program, padded_worlds, world_mesh
     from graspxl_jax.hands import import_hand
     from graspxl_jax.objects.synthetic import synthetic_assets
-    from graspxl_jax.scene.build import build_scene
 
     hand = import_hand(hand_name)
     run = bench_config(hand_name, phase="free")
@@ -71,12 +70,12 @@ def rollout_bench(
     run = apply_overrides(run, overrides, phase="free")
     cfg = env_config(run, "free")
     n_steps = episode_steps(cfg, with_lift=True)
-    scene = build_scene(hand, hand.build(), scene_config(run, pieces))
+    scene = world_scene(hand, scene_config(run, pieces))
     mesh = world_mesh()
     n = padded_worlds(batch, mesh.size)
     assets = synthetic_assets(n_objects, pieces)
     t0 = time.perf_counter()
-    env = make_batched_env(scene, assets, n, cfg, backend=backend, threads=threads)
+    env = build_worlds(hand, assets, n, cfg, scene=scene, backend=backend, threads=threads)
     build_s = time.perf_counter() - t0
     ids = [assets[i % n_objects].id for i in range(n)]
     keys = sequence_keys(seed, ids, [i // n_objects for i in range(n)])

@@ -2,8 +2,8 @@
 
 The per-object `mjx.Model` fields come from `graspxl_jax.scene.ObjectBatch`; the per-object
 `ObjectData` (points, labels, rest pose, mass) is stacked here the same way. `WorldBatch`
-swaps a world's rows of both into the env inside ``jax.vmap``, so the env itself stays written
-for one world.
+gathers a world's rows of both into a `World` and passes it to the env inside ``jax.vmap``, so
+the env itself stays written for one world. `graspxl_jax.env.worlds.build_worlds` builds one.
 """
 
 from __future__ import annotations
@@ -18,13 +18,11 @@ import mujoco
 import numpy as np
 from brax.envs.base import Env, State, Wrapper
 
-from graspxl_jax.env.config import default_config, episode_steps
-from graspxl_jax.env.grasp_env import GraspEnv
+from graspxl_jax.env.config import episode_steps
+from graspxl_jax.env.grasp_env import World
 from graspxl_jax.env.objectives import ObjectData, Objective
-from graspxl_jax.env.plan_env import PlanWrapper
 from graspxl_jax.objects.asset import ObjectAsset
-from graspxl_jax.physics import make_physics
-from graspxl_jax.scene.batch import ObjectBatch, build_object_batch
+from graspxl_jax.scene.batch import ObjectBatch
 from graspxl_jax.scene.build import Scene
 
 SETTLE_SECONDS = (1.0, 8.0)  # the drop settles at least / at most this long (s)
@@ -172,37 +170,27 @@ class WorldBatch(Wrapper):
             return self._objects_v
         return jax.tree.map(lambda x: x[self.object_index], self._objects_k)
 
-    def world(self, i: jax.Array):
-        """The physics handle (MJX: the ``mjx.Model``; native: ``i`` itself) and `ObjectData`
-        of object ``i`` (a scalar, traced or not)."""
+    def world(self, i: jax.Array) -> World:
+        """The `World` of object ``i`` (a scalar, traced or not): its physics handle (MJX: the
+        ``mjx.Model``; native: ``i`` itself) and its `ObjectData`."""
         obj = jax.tree.map(lambda x: x[i], self._objects_k)
         if self.env.unwrapped.backend == "native":
-            return jnp.asarray(i, jnp.int32), obj
+            return World(jnp.asarray(i, jnp.int32), obj)
         leaves = [
             x if a is None else x[i]
             for x, a in zip(self._model_leaves, self._model_axes, strict=True)
         ]
-        return jax.tree.unflatten(self._treedef, leaves), obj
+        return World(jax.tree.unflatten(self._treedef, leaves), obj)
 
     def _vmapped(self, fn, index: jax.Array, *args) -> State:
-        env = self.env.unwrapped
-
+        """``fn(*args, world)`` vmapped over the N worlds, each given its own `World`."""
         if self._objects_v is not None:  # a `view`: per-world arrays, no gather
-
-            def one_view(model, obj, *a):
-                env._world, env._object = model, obj
-                return fn(*a)
-
-            model_axes = 0 if env.backend == "native" else self._batch.in_axes
-            in_axes = (model_axes, 0) + (0,) * len(args)
-            state = jax.vmap(one_view, in_axes=in_axes)(self._batch.model_v, self._objects_v, *args)
+            native = self.env.unwrapped.backend == "native"
+            worlds = World(self._batch.model_v, self._objects_v)
+            in_axes = (World(0 if native else self._batch.in_axes, 0),) + (0,) * len(args)
+            state = jax.vmap(lambda w, *a: fn(*a, w), in_axes=in_axes)(worlds, *args)
         else:
-
-            def one(i, *a):
-                env._world, env._object = self.world(i)
-                return fn(*a)
-
-            state = jax.vmap(one)(index, *args)
+            state = jax.vmap(lambda i, *a: fn(*a, self.world(i)))(index, *args)
         return state.replace(info={**state.info, OBJECT_INDEX: index})
 
     def _first_index(self, rng: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -229,37 +217,3 @@ class WorldBatch(Wrapper):
 
     def step(self, state: State, action: jax.Array) -> State:
         return self._vmapped(self.env.step, state.info[OBJECT_INDEX], state, action)
-
-
-def make_batched_env(
-    scene: Scene,
-    assets: Sequence[ObjectAsset],
-    n_worlds: int,
-    config=None,
-    assignment: np.ndarray | None = None,
-    backend: str = "mjx",
-    threads: int | None = None,
-) -> WorldBatch:
-    """A `WorldBatch` of ``n_worlds`` worlds cycling through ``assets`` (or ``assignment``);
-    each world a `GraspEnv`, in a `PlanWrapper` where ``config.plan.enabled``.
-
-    Args:
-      scene, assets, n_worlds, config, assignment: as above.
-      backend: the physics, a `graspxl_jax.physics.BACKENDS` name (auto: mjx on a GPU,
-        native MuJoCo otherwise).
-      threads: native backend's threads (None: the usable cores).
-    """
-    if assignment is None:
-        assignment = np.arange(n_worlds) % len(assets)
-    batch = build_object_batch(scene, assets, assignment)
-    config = config if config is not None else default_config()
-    objects = stack_object_data(batch, assets, config.physics.impratio)
-    obj0 = jax.tree.map(lambda x: x[0], objects)
-    n_substeps = max(1, round(config.episode.ctrl_dt / batch.scene.mj_model.opt.timestep))
-    physics = make_physics(
-        backend, batch.scene, assets, config.physics.impratio, n_substeps, threads
-    )
-    env = GraspEnv(batch.scene, obj0, config, physics)
-    if config.plan.enabled:  # the grasp plan: a layer over the per-step env
-        env = PlanWrapper(env)
-    return WorldBatch(env, batch, objects)

@@ -7,12 +7,15 @@ the objective-driven wrist and finger guidance for one 10 ms control step (2 phy
 ``state.info["guide"]``, the objective's own from the reset; a wrapper may edit it
 (`graspxl_jax.env.plan_env.PlanWrapper`).
 The physics is a backend (`graspxl_jax.physics`: MJX or native MuJoCo) the env never looks
-inside: it reads one `Readout` per step. The env reads ``self._world`` (the backend's handle of
-the world's model) and ``self._object`` on every call: `WorldBatch` swaps them per world so
-that different worlds hold different objects.
+inside: it reads one `Readout` per step. What a world holds is data, a `World` (the backend's
+handle of its model and its `ObjectData`), passed to every call: `WorldBatch` gives each world
+its own, so that different worlds hold different objects; without one, the env's
+``default_world``.
 """
 
 from __future__ import annotations
+
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -30,12 +33,26 @@ from graspxl_jax.physics import MjxPhysics, Readout, static_maps
 from graspxl_jax.scene.build import Scene
 
 
+class World(NamedTuple):
+    """What one world holds (a pytree; `WorldBatch` batches it with a leading axis N).
+
+    Attributes:
+      model: the physics backend's handle of the world's model (MJX: an ``mjx.Model``;
+        native: a ``()`` int32 object index).
+      object: the world's `ObjectData`.
+    """
+
+    model: Any
+    object: ObjectData
+
+
 class GraspEnv(Env):
     """Grasp one object following one objective, in one world.
 
     Args:
       scene: the compiled scene (hand, table, object slot).
-      obj: the default world's `ObjectData` (`WorldBatch` swaps it per world).
+      obj: the `ObjectData` of the env's ``default_world`` (a `WorldBatch` passes each world
+        its own `World`).
       config: `default_config` (or overrides).
       physics: a backend (`graspxl_jax.physics.make_physics`, stepping ``ctrl_dt`` per call);
         None: MJX on ``scene``'s own model.
@@ -53,8 +70,7 @@ class GraspEnv(Env):
         if physics is None:
             physics = MjxPhysics(scene, self._cfg.physics.impratio, self._n_substeps)
         self._physics = physics
-        self._world = physics.default_world
-        self._object = obj
+        self._default_world = World(physics.default_world, obj)
         self._maps = static_maps(m, self._index)
         self._qpos0, self._ctrl0, self._mid_local = open_pose(scene)
         idx = self._index
@@ -72,7 +88,7 @@ class GraspEnv(Env):
         self._anatomy = scene.hand.anatomy
         self._extent = hand_extent(scene)
         sizes = len(idx.link_body_ids), len(idx.finger_qpos_adr), int(m.nu)
-        dummy = self._observe(zero_features(*sizes), jnp.zeros(()), jnp.zeros(()))
+        dummy = self._observe(zero_features(*sizes), obj.mass, jnp.zeros(()), jnp.zeros(()))
         self._obs_size = int(dummy.shape[0])
 
     # -- contract -------------------------------------------------------------------------
@@ -113,27 +129,30 @@ class GraspEnv(Env):
         return self._extent
 
     @property
-    def object_data(self) -> ObjectData:
-        """This world's object (`WorldBatch` swaps it per world)."""
-        return self._object
+    def default_world(self) -> World:
+        """The world a call without one runs in (the scene's model, the constructor's object)."""
+        return self._default_world
 
-    def reset(self, rng: jax.Array) -> State:
-        """Sample an objective with the paper's heuristics and start the episode."""
+    def reset(self, rng: jax.Array, world: World | None = None) -> State:
+        """Sample an objective with the paper's heuristics and start the episode in ``world``
+        (None: `default_world`)."""
+        world = self._default_world if world is None else world
         rng, key = jax.random.split(rng)
-        objective = sample_objective(key, self._object, self._cfg, self._extent)
-        return self.reset_to(rng, objective)
+        objective = sample_objective(key, world.object, self._cfg, self._extent)
+        return self.reset_to(rng, objective, world)
 
-    def reset_to(self, rng: jax.Array, objective: Objective) -> State:
-        """Start an episode for a given objective: wrist 30 cm back along the heading, open
-        pose, object at rest."""
-        obj, idx = self._object, self._index
+    def reset_to(self, rng: jax.Array, objective: Objective, world: World | None = None) -> State:
+        """Start an episode for a given objective in ``world`` (None: `default_world`): wrist
+        30 cm back along the heading, open pose, object at rest."""
+        world = self._default_world if world is None else world
+        obj, idx = world.object, self._index
         wrist = wrist_pose(objective, self._mid_local, self._cfg.episode.start_distance)
         qpos = jnp.asarray(self._qpos0).at[np.asarray(idx.wrist_qpos_adr)].set(wrist)
         o = idx.object_qpos_adr
         qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)
         ctrl = jnp.asarray(self._ctrl0).at[self._wrist_act].set(wrist)
         # The hand starts 30 cm away: no hand contacts to read yet.
-        data = self._physics.init(self._world, qpos, ctrl)
+        data = self._physics.init(world.model, qpos, ctrl)
         info = dict(
             objective=objective,
             guide=guidance.own_guide(objective, self._finger_closed[0], self._cfg.guidance.press),
@@ -143,15 +162,17 @@ class GraspEnv(Env):
             t=jnp.zeros((), jnp.int32),
             rng=rng,
         )
-        f = self._features(self._physics.readout(data), objective)
-        obs = self._observe(f, jnp.zeros(()), jnp.zeros(()))
-        reward, terms = self._reward(f, jnp.zeros(3))
+        f = self._features(self._physics.readout(data), obj, objective)
+        obs = self._observe(f, obj.mass, jnp.zeros(()), jnp.zeros(()))
+        reward, terms = self._reward(f, obj.mass, jnp.zeros(3))
         metrics = self._metrics(f, terms)
         return State(data, obs, jnp.zeros(()), jnp.zeros(()), metrics, info)
 
-    def step(self, state: State, action: jax.Array) -> State:
-        """One control step: residual targets + guidance, the physics substeps, features, reward."""
-        cfg, idx, info = self._cfg, self._index, state.info
+    def step(self, state: State, action: jax.Array, world: World | None = None) -> State:
+        """One control step in ``world`` (None: `default_world`): residual targets + guidance,
+        the physics substeps, features, reward."""
+        world = self._default_world if world is None else world
+        cfg, idx, info, obj = self._cfg, self._index, state.info, world.object
         data = state.pipeline_state
         r = self._physics.readout(data)
         a = jnp.clip(action, -1.0, 1.0)
@@ -189,15 +210,15 @@ class GraspEnv(Env):
         )
         ctrl = r.ctrl.at[fa].set(finger).at[self._wrist_act].set(wrist)
 
-        data = self._physics.step(self._world, data, ctrl, hold=cfg.phase == "fixed")
-        f = self._features(self._physics.readout(data), goal)
-        reward, terms = self._reward(f, up * lift_step / cfg.episode.ctrl_dt)
+        data = self._physics.step(world.model, data, ctrl, hold=cfg.phase == "fixed")
+        f = self._features(self._physics.readout(data), obj, goal)
+        reward, terms = self._reward(f, obj.mass, up * lift_step / cfg.episode.ctrl_dt)
         unstable = f.unstable > 0
         displaced = (cfg.phase == "free") & (f.displacement > cfg.episode.displacement_limit)
         done = (unstable | displaced).astype(jnp.float32)
         height = cfg.episode.lift_height
         progress = lift / height if height > 0 else jnp.zeros(())
-        obs = jnp.where(unstable, 0.0, self._observe(f, progress, closing))
+        obs = jnp.where(unstable, 0.0, self._observe(f, obj.mass, progress, closing))
         reward = jnp.where(unstable, 0.0, reward)
         metrics = self._metrics(f, terms)
         info = dict(info, targets=ctrl, finger_ref=ref, closing=closing, t=t)
@@ -206,18 +227,18 @@ class GraspEnv(Env):
         )
 
     # -- pieces (thin: the logic is in the pure functions) --------------------------------
-    def _features(self, r: Readout, objective: Objective) -> Features:
+    def _features(self, r: Readout, obj: ObjectData, objective: Objective) -> Features:
         max_vel = self._cfg.physics.max_velocity
-        return compute_features(r, self._index, self._maps, self._object, objective, max_vel)
+        return compute_features(r, self._index, self._maps, obj, objective, max_vel)
 
-    def _reward(self, f: Features, goal_vel: jax.Array) -> tuple[jax.Array, dict[str, jax.Array]]:
+    def _reward(self, f: Features, mass, goal_vel: jax.Array) -> tuple[jax.Array, dict]:
         anatomy = anatomy_cost(f.finger_q, self._twist, self._abduction) if self._anatomy else 0.0
-        mass, tips = self._object.mass, jnp.asarray(self._maps.fingertip_link)
+        tips = jnp.asarray(self._maps.fingertip_link)
         terms = reward_terms(f, mass, tips, self._cfg, jnp.asarray(anatomy), goal_vel)
         return scale_terms(terms, self._cfg.reward.scales)
 
-    def _observe(self, f: Features, lift_progress: jax.Array, closing: jax.Array) -> jax.Array:
-        return observe(self._cfg, f, self._object.mass, lift_progress, closing)
+    def _observe(self, f: Features, mass, lift_progress: jax.Array, closing: jax.Array):
+        return observe(self._cfg, f, mass, lift_progress, closing)
 
     def _metrics(self, f: Features, terms: dict[str, jax.Array]) -> dict[str, jax.Array]:
         return step_metrics(self._cfg, f, terms)

@@ -1,7 +1,7 @@
 """The grasp plan as env layers: `PlanWrapper`, one world with a plan, and `PlanEnv`, one whole
 grasp episode as one step, for training a grasp-plan policy.
 
-`PlanWrapper` wraps the per-step `GraspEnv` of one world (`make_batched_env` puts it in where
+`PlanWrapper` wraps the per-step `GraspEnv` of one world (`build_worlds` puts it in where
 ``plan.enabled``). Its action is the residual (the env's ``nu`` values, read at every step),
 then the plan (`graspxl_jax.env.plan`, read on the episode's first step). Its reset adds the
 plan observation ``state.info["plan_obs"]`` and the zero plan ``state.info["plan"]``; its first
@@ -44,7 +44,7 @@ from graspxl_jax.env.poses import grasp_targets, open_pose
 
 if TYPE_CHECKING:  # batch.py imports this module
     from graspxl_jax.env.batch import WorldBatch
-    from graspxl_jax.env.grasp_env import GraspEnv
+    from graspxl_jax.env.grasp_env import GraspEnv, World
 
 METRICS = ("success", "contact_ratio", "midpoint_error_cm", "heading_error_rad", "lift")
 """The episode's last-step metrics a plan step reports (``unstable`` too: any step's)."""
@@ -99,25 +99,29 @@ class PlanWrapper(Wrapper):
         """What a plan policy sees (`graspxl_jax.env.plan.plan_observation`)."""
         return plan_observation_size(self._cfg)
 
-    def reset(self, rng: jax.Array) -> State:
-        """The env's reset (a sampled objective), with the plan observation and no plan yet."""
-        return self._start(self.env.reset(rng))
+    def reset(self, rng: jax.Array, world: World | None = None) -> State:
+        """The env's reset (a sampled objective) in ``world`` (None: the env's default), with
+        the plan observation and no plan yet."""
+        world = self.unwrapped.default_world if world is None else world
+        return self._start(self.env.reset(rng, world), world)
 
-    def reset_to(self, rng: jax.Array, objective: Objective) -> State:
-        """The env's reset to ``objective``, with the plan observation and no plan yet."""
-        return self._start(self.env.reset_to(rng, objective))
+    def reset_to(self, rng: jax.Array, objective: Objective, world: World | None = None) -> State:
+        """The env's reset to ``objective`` in ``world`` (None: the env's default), with the
+        plan observation and no plan yet."""
+        world = self.unwrapped.default_world if world is None else world
+        return self._start(self.env.reset_to(rng, objective, world), world)
 
-    def _start(self, state: State) -> State:
+    def _start(self, state: State, world: World) -> State:
         """The plan observation (fixed for the episode) and the zero plan into ``info``."""
-        env = self.unwrapped
-        table_top = env.hand_extent.table_top
-        obs = plan_observation(env.object_data, state.info["objective"], table_top, self._cfg)
+        table_top = self.unwrapped.hand_extent.table_top
+        obs = plan_observation(world.object, state.info["objective"], table_top, self._cfg)
         plan = jnp.zeros(self.plan_size)
         return state.replace(info=dict(state.info, plan_obs=obs, plan=plan))
 
-    def step(self, state: State, action: jax.Array) -> State:
-        """One control step with the residual ``action[:nu]``; on the episode's first step the
-        plan ``action[nu:]`` goes into ``info["plan"]`` and its edits into ``info["guide"]``."""
+    def step(self, state: State, action: jax.Array, world: World | None = None) -> State:
+        """One control step in ``world`` (None: the env's default) with the residual
+        ``action[:nu]``; on the episode's first step the plan ``action[nu:]`` goes into
+        ``info["plan"]`` and its edits into ``info["guide"]``."""
         n, cfg = self._residual, self._cfg
 
         def hold_plan(info: dict) -> dict:
@@ -128,7 +132,7 @@ class PlanWrapper(Wrapper):
             return dict(info, plan=plan, guide=guide)
 
         info = jax.lax.cond(state.info["t"] == 0, hold_plan, lambda info: info, state.info)
-        return self.env.step(state.replace(info=info), action[:n])
+        return self.env.step(state.replace(info=info), action[:n], world)
 
 
 def grasp_plan(env) -> PlanWrapper | None:

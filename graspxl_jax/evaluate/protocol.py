@@ -29,15 +29,16 @@ from tqdm import tqdm
 
 from graspxl_jax import atomic
 from graspxl_jax.control import Controller
-from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env, make_objective
+from graspxl_jax.env import WorldBatch, build_worlds, episode_steps, make_objective
 from graspxl_jax.env.objectives import Objective, world_points
+from graspxl_jax.env.worlds import fitted_scene_config
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.evaluate.objectives import ObjectiveSpec, sample_objectives, to_entries, trial_keys
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, prepare_contained
 from graspxl_jax.physics import resolve_backend
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 MAX_CHUNK = 30
 """Most control steps per jitted call (the progress bar moves once per call)."""
@@ -382,9 +383,7 @@ def evaluate(
     if not trials:
         raise ObjectiveError("no trials: give --per-object >= 1 or objectives for the objects")
     assets = [a for _, a in objects]
-    n_pieces = max(a.n_pieces for a in assets)
-    scene_config = dataclasses.replace(scene_config or SceneConfig(), n_pieces=n_pieces)
-    scene = build_scene(hand, hand.build(), scene_config)
+    scene_config = fitted_scene_config(scene_config or SceneConfig(), assets)
     n_steps = episode_steps(cfg, with_lift=True)
     batches = [trials[i : i + max_worlds] for i in range(0, len(trials), max_worlds)]
     start = time.perf_counter()
@@ -427,8 +426,15 @@ def evaluate(
             bar.update(n_steps)
         else:
             assignment = np.array([t.object for t in batch])
-            env = make_batched_env(
-                scene, assets, len(batch), cfg, assignment, backend=backend, threads=threads
+            env = build_worlds(
+                hand,
+                assets,
+                len(batch),
+                cfg,
+                scene=scene_config,
+                assignment=assignment,
+                backend=backend,
+                threads=threads,
             )
             objective = build_objectives(env, batch, objects, seed, cache_dir, given)
             recorded = rollout(env, make_controller(env), objective, n_steps, seed, bar)

@@ -13,8 +13,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from graspxl_jax.env import WorldBatch, make_batched_env
+from graspxl_jax.env import WorldBatch, build_worlds
 from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
+from graspxl_jax.env.worlds import DEFAULT_BACKEND
 from graspxl_jax.errors import SceneError
 from graspxl_jax.evaluate.objectives import object_seed
 from graspxl_jax.generate.layout import ShardLayout
@@ -97,7 +98,7 @@ def build_batch(
     sampler,
     seed: int,
     n_worlds: int,
-    backend: str = "mjx",
+    backend: str = DEFAULT_BACKEND,
     threads: int | None = None,
 ) -> BatchInputs:
     """The inputs of batch ``batch``.
@@ -111,7 +112,7 @@ def build_batch(
       sampler: `make_sampler` of ``cfg``.
       seed: the dataset seed.
       n_worlds: N, worlds of every batch (>= ``layout.batch_size``, a multiple of the devices).
-      backend, threads: the physics (`graspxl_jax.env.make_batched_env`).
+      backend, threads: the physics (`graspxl_jax.env.build_worlds`).
     """
     failures, usable = [], {}
     for i in layout.batch_sources(batch):
@@ -149,8 +150,15 @@ def build_batch(
     world_object = np.array([order.index(s) for s in source_index], np.int32)
     assignment = np.concatenate([world_object, np.full(pad, world_object[0], np.int32)])
     try:
-        env = make_batched_env(
-            scene, assets, n_worlds, cfg, assignment, backend=backend, threads=threads
+        env = build_worlds(
+            scene.hand,
+            assets,
+            n_worlds,
+            cfg,
+            scene=scene,
+            assignment=assignment,
+            backend=backend,
+            threads=threads,
         )
     except SceneError as e:  # objects that cannot share one program: the batch's objects fail
         failures += [failure(i, layout.sources[i], "failed", "scene", str(e)) for i in order]

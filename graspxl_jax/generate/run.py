@@ -34,6 +34,7 @@ from graspxl_jax.config import env_record, read_env_config, scene_record
 from graspxl_jax.env.config import episode_steps
 from graspxl_jax.env.plan import plan_size
 from graspxl_jax.env.poses import hand_extent
+from graspxl_jax.env.worlds import DEFAULT_BACKEND, world_scene
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.generate import shards
@@ -44,7 +45,7 @@ from graspxl_jax.generate.producer import Producer
 from graspxl_jax.generate.program import Programs, padded_worlds, world_mesh
 from graspxl_jax.hands import HandSpec
 from graspxl_jax.objects import ObjectConfig, run_prepare
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 PAUSE_ENV = "GRASPXL_GENERATE_PAUSE_AFTER_SHARD"
 """Seconds to sleep after each shard write (tests use it to SIGKILL between shards)."""
@@ -74,7 +75,7 @@ class Job:
     controller: object
     seed: int
     out: pathlib.Path
-    backend: str = "mjx"
+    backend: str = DEFAULT_BACKEND
     threads: int | None = None
     scene: SceneConfig | None = None
 
@@ -298,7 +299,7 @@ def generate(
     stats = dict(shards_written=0, sequences_written=0, batches=0, device_seconds=0.0)
     mesh = world_mesh()
     if mine:
-        scene = build_scene(job.hand, job.hand.build(), scene_config(job))  # a policy's physics
+        scene = world_scene(job.hand, scene_config(job))  # a policy's physics
         n_worlds = padded_worlds(layout.batch_size, mesh.size)
         sampler = make_sampler(job.cfg, hand_extent(scene))
         programs = Programs(job.controller.make, job.n_steps, mesh)

@@ -20,7 +20,7 @@ from ml_collections import config_dict
 from graspxl_jax import atomic, control
 from graspxl_jax.config import env_record, read_env_config, read_scene, scene_record
 from graspxl_jax.control import ControllerChoice
-from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env
+from graspxl_jax.env import WorldBatch, build_worlds, episode_steps
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.hands import HandSpec
@@ -30,7 +30,7 @@ from graspxl_jax.rollout import export, video
 from graspxl_jax.rollout.motion import build_motion, metrics_summary, save_motion
 from graspxl_jax.rollout.objectives import UserObjective, rollout_objectives
 from graspxl_jax.rollout.simulate import Simulator, make_simulator
-from graspxl_jax.scene.build import SceneConfig, build_scene
+from graspxl_jax.scene.build import SceneConfig
 
 DEFAULT_OBJECT = "procedural:mug-0000"
 DEFAULT_OUT = "rollout_out"
@@ -177,12 +177,14 @@ def build(inputs: Inputs, cache_dir=None) -> tuple[ObjectAsset, Simulator]:
         asset = prepare_contained(inputs.source, graspable=inputs.selector, cache_dir=cache_dir)
     except GraspXLError as e:
         raise MeshError(f"object {inputs.source}: {e}") from None
-    scene_config = dataclasses.replace(  # a policy's own physics, unless overridden
-        inputs.scene or inputs.choice.scene_config(), n_pieces=asset.n_pieces
-    )
-    scene = build_scene(inputs.hand, inputs.hand.build(), scene_config)
-    env = make_batched_env(
-        scene, [asset], inputs.num, inputs.config, backend=inputs.backend, threads=inputs.threads
+    env = build_worlds(
+        inputs.hand,
+        [asset],
+        inputs.num,
+        inputs.config,
+        scene=inputs.scene or inputs.choice.scene_config(),  # a policy's own physics, unless set
+        backend=inputs.backend,
+        threads=inputs.threads,
     )
     controller = inputs.choice.make(env)
     cfg = inputs.config

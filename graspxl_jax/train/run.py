@@ -20,14 +20,13 @@ import jax
 from brax.training.agents.ppo import train as ppo
 
 from graspxl_jax.config import env_config, read_config, scene_config
-from graspxl_jax.env import make_batched_env
+from graspxl_jax.env import build_worlds
 from graspxl_jax.env.plan_env import training_env
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, ObjectConfig, expand_sources, run_prepare
 from graspxl_jax.physics import resolve_backend
 from graspxl_jax.provenance import machine_record
-from graspxl_jax.scene.build import build_scene
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
 from graspxl_jax.train.config import Chunk, evaluates, plan_chunks
@@ -287,8 +286,6 @@ def train(
         return manifest
 
     assets = [a for _, a in objects]
-    n_pieces = max(len(a.pieces) for a in assets)
-    scene = build_scene(spec, spec.build(), scene_config(cfg, n_pieces))
     env, env_phase, params = None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
     start, chunk_s = time.monotonic(), []
@@ -302,8 +299,14 @@ def train(
             chunk_start, compile_start = time.monotonic(), clock.seconds
             env_cfg = env_config(cfg, chunk.phase)
             if env_phase != chunk.phase:
-                batch = make_batched_env(
-                    scene, assets, cfg.ppo.num_envs, env_cfg, backend=backend, threads=threads
+                batch = build_worlds(
+                    spec,
+                    assets,
+                    cfg.ppo.num_envs,
+                    env_cfg,
+                    scene=scene_config(cfg),
+                    backend=backend,
+                    threads=threads,
                 )
                 env = training_env(batch)  # a grasp plan's: one episode per step
                 env_phase = chunk.phase

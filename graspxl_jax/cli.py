@@ -1,5 +1,6 @@
 """What the ``python -m graspxl_jax.<package>`` commands share: the error exit, the compile
-cache, and the options several of them take (with one help text each)."""
+cache, and the options several of them take, as fields of `graspxl_jax.options` dataclasses
+(one help text each) that a command's options class inherits."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import sys
 from collections.abc import Callable
 
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.options import Options, frozen, option
 
 ERROR_STATUS = 2
 """Exit status of a command that stopped on a `GraspXLError` (argparse's for bad usage too)."""
@@ -67,48 +69,74 @@ def _threads(text: str) -> int:
     return value
 
 
-def add_backend_arguments(p: argparse.ArgumentParser) -> None:
-    """Add ``--backend`` (default auto: mjx when JAX sees a GPU, native MuJoCo otherwise) and
-    ``--threads`` (native backend; default: the usable cores)."""
-    from graspxl_jax.physics import BACKENDS
+def _backends() -> tuple[str, ...]:
+    from graspxl_jax.physics import BACKENDS  # imports JAX: only when a parser is built
 
-    p.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="auto",
+    return BACKENDS
+
+
+# -- options several commands share (fields of their options dataclasses) ----------------------
+
+
+@frozen
+class BackendOptions(Options):
+    """``--backend`` (default auto: mjx when JAX sees a GPU, native MuJoCo otherwise) and
+    ``--threads`` (native backend; default: the usable cores)."""
+
+    backend: str = option(
+        "auto",
+        choices=_backends,
         help="physics: native MuJoCo on CPU threads, or MJX (auto: mjx on a GPU, else native)",
     )
-    p.add_argument(
-        "--threads",
-        type=_threads,
-        help="native backend: physics threads (default: the usable cores)",
+    threads: int | None = option(
+        None, type=_threads, help="native backend: physics threads (default: the usable cores)"
     )
 
 
-def add_object_cache_argument(p: argparse.ArgumentParser) -> None:
-    """Add ``--object-cache DIR`` (default: the objects pipeline's cache)."""
-    p.add_argument("--object-cache", help="objects cache directory (default: the pipeline's)")
+@frozen
+class ObjectCacheOption(Options):
+    """``--object-cache DIR`` (default: the objects pipeline's cache)."""
+
+    object_cache: str | None = option(
+        None, help="objects cache directory (default: the pipeline's)"
+    )
 
 
-def add_data_root_argument(
-    p: argparse.ArgumentParser,
-    help: str = "where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
-) -> None:
-    """Add ``--data-root DIR`` (default ``$GRASPXL_DATA``)."""
-    p.add_argument("--data-root", default=os.environ.get("GRASPXL_DATA"), help=help)
+@frozen
+class DataRootOption(Options):
+    """``--data-root DIR`` (default ``$GRASPXL_DATA``, read when the parser is built)."""
+
+    data_root: str | None = option(
+        default_factory=lambda: os.environ.get("GRASPXL_DATA"),
+        help="where the lists' shared data lives (default $GRASPXL_DATA, else ../shared)",
+    )
 
 
-def add_progress_argument(p: argparse.ArgumentParser, help: str = "no progress bar") -> None:
-    """Add ``--no-progress``."""
-    p.add_argument("--no-progress", action="store_true", help=help)
+@frozen
+class ProgressOption(Options):
+    """``--no-progress``."""
+
+    no_progress: bool = option(False, help="no progress bars")
 
 
-def add_set_argument(
-    p: argparse.ArgumentParser,
-    help: str | None = (
-        "run config overrides (env.*, scene.*, reward.free.*), e.g. env.episode.grasp_steps=50"
-    ),
-) -> None:
-    """Add ``--set KEY=VALUE ...`` (repeatable; run config overrides,
+SET_HELP = "run config overrides (env.*, scene.*, reward.free.*), e.g. env.episode.grasp_steps=50"
+_SET = dict(nargs="+", action="extend", metavar="KEY=VALUE")
+
+
+@frozen
+class SetOption(Options):
+    """``--set KEY=VALUE ...`` (repeatable; run config overrides,
     `graspxl_jax.config.apply_overrides`)."""
-    p.add_argument("--set", nargs="+", action="extend", default=[], metavar="KEY=VALUE", help=help)
+
+    set: tuple[str, ...] = option((), help=SET_HELP, **_SET)
+
+
+def add_backend_arguments(p: argparse.ArgumentParser) -> None:
+    """Add `BackendOptions`' ``--backend`` and ``--threads`` to a hand-built parser."""
+    BackendOptions.add_arguments(p)
+
+
+def add_set_argument(p: argparse.ArgumentParser, help: str | None = SET_HELP) -> None:
+    """Add `SetOption`'s ``--set KEY=VALUE ...`` (with its own ``help``) to a hand-built
+    parser."""
+    p.add_argument("--set", default=[], help=help, **_SET)

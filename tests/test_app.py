@@ -25,6 +25,7 @@ from graspxl_jax.app.choices import fmt_number, unit_heading
 from graspxl_jax.app.limits import page_text
 from graspxl_jax.errors import ObjectiveError
 from graspxl_jax.rollout import load_motion
+from graspxl_jax.rollout.cli import RolloutOptions
 
 pytestmark = pytest.mark.xdist_group("app")
 
@@ -32,7 +33,9 @@ pytestmark = pytest.mark.xdist_group("app")
 # -- pure parts: no server ---------------------------------------------------------------------
 
 
-def test_choices_are_the_cli_flags():
+def test_choices_are_the_rollout_options():
+    """The page's choices build the rollout command's options directly (no command line is
+    parsed); the command line shown is those options' flags, which the command reads back."""
     c = Choices(
         hand="shadow",
         policy="pd",
@@ -45,14 +48,17 @@ def test_choices_are_the_cli_flags():
         seed=4,
         overrides=("env.episode.grasp_steps=20",),
     )
-    argv = c.argv(out="o")
-    assert argv == [
+    opts = c.options(out="o")
+    assert isinstance(opts, RolloutOptions)
+    assert opts.object == "procedural:bottle-0003"
+    assert (opts.heading, opts.rotation) == ("0,-1,-0.3", "-0.5")
+    assert c.argv(out="o") == [
         "--hand",
         "shadow",
         "--policy",
         "pd",
-        "--object-name",
-        "bottle-0003",
+        "--object",
+        "procedural:bottle-0003",
         "--heading",
         "0,-1,-0.3",
         "--rotation=-0.5",
@@ -69,14 +75,26 @@ def test_choices_are_the_cli_flags():
         "--set",
         "env.episode.grasp_steps=20",
     ]
-    args = c.parse(out="o")  # the rollout CLI's own parser reads them back
-    assert (args.hand, args.heading, args.rotation, args.num) == ("shadow", "0,-1,-0.3", "-0.5", 3)
-    assert json.loads(args.graspable) == {"part": ["body"]}
-    assert args.set == ["env.episode.grasp_steps=20"]
+    assert RolloutOptions.parse(c.argv(out="o")) == opts  # the command reads the same back
+    assert json.loads(opts.graspable) == {"part": ["body"]}
     assert c.command_line().startswith("python -m graspxl_jax.rollout --hand shadow")
     inputs = c.inputs()
     assert inputs.user.heading == (0.0, -1.0, -0.3) and inputs.num == 3
+    assert inputs.source == "procedural:bottle-0003"
     assert int(inputs.config.episode.grasp_steps) == 20
+
+
+def test_choices_build_the_options_without_argparse(monkeypatch):
+    """`Choices.inputs` never parses a command line: argparse is not called."""
+    import argparse
+
+    def refuse(*a, **k):
+        raise AssertionError("the app parsed a command line")
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", refuse)
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_known_args", refuse)
+    inputs = Choices(policy="pd", object_name="mug-0001", num=2).inputs()
+    assert inputs.source == "procedural:mug-0001" and inputs.num == 2
 
 
 def test_heading_helpers():

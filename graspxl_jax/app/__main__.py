@@ -1,5 +1,5 @@
-"""``python -m graspxl_jax.app [--hand H] [--policy DIR ...] [--object MESH | --object-name
-NAME] [--port P] [--host ADDR --expose] [--allow-dir DIR ...] [--out DIR] [--num K] [--seed S]
+"""``python -m graspxl_jax.app [--hand H] [--policy DIR ...] [--object SRC] [--port P]
+[--host ADDR --expose] [--allow-dir DIR ...] [--out DIR] [--num K] [--seed S]
 [--set KEY=VALUE ...]``.
 
 Serves the page on http://127.0.0.1:8080/<token>/ until interrupted; the URL it prints carries
@@ -12,73 +12,86 @@ from (--allow-dir). Listening beyond this machine (--host other than the loopbac
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 
 from graspxl_jax.cli import (
-    add_backend_arguments,
-    add_object_cache_argument,
-    add_set_argument,
+    BackendOptions,
+    ObjectCacheOption,
+    SetOption,
     enable_compile_cache,
     fail,
     import_command_line_hand,
 )
+from graspxl_jax.options import frozen, option
+from graspxl_jax.rollout.cli import OBJECT_NAME_REMOVED
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The app's argument parser."""
-    p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.app",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--hand", default="mano", help="hand name or module:ATTR (default mano)")
-    p.add_argument(
-        "--policy",
+@frozen
+class AppOptions(SetOption, ObjectCacheOption, BackendOptions):
+    """The app's options: the page's first choices (as the rollout's options) and the server."""
+
+    PROG = "python -m graspxl_jax.app"
+    RAW_DESCRIPTION = True
+    REMOVED = OBJECT_NAME_REMOVED
+
+    hand: str = option("mano", help="hand name or module:ATTR (default mano)")
+    policy: tuple[str, ...] = option(
+        (),
         action="append",
-        default=[],
         metavar="DIR",
         help="a policy (run or checkpoint) directory the page offers; repeat for more; the "
         "first is the first choice (default: the shipped policy)",
     )
-    what = p.add_mutually_exclusive_group()
-    what.add_argument("--object", metavar="MESH", help="mesh or URDF file")
-    what.add_argument(
-        "--object-name", metavar="NAME", default="mug-0000", help="built-in object (mug-0000)"
+    object: str = option(
+        "procedural:mug-0000",
+        metavar="SRC",
+        help="mesh or URDF file, or procedural:<family>-<seed> (procedural:mug-0000)",
     )
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
-    p.add_argument(
-        "--expose",
-        action="store_true",
+    port: int = option(8080, help="port (default 8080)")
+    host: str = option("127.0.0.1", help="address to listen on (127.0.0.1)")
+    expose: bool = option(
+        False,
         help="allow a --host other than the loopback: every machine that reaches it, with the "
         "printed URL's token, can drive the app (run rollouts, write files under --out)",
     )
-    p.add_argument(
-        "--allow-dir",
+    allow_dir: tuple[str, ...] = option(
+        (),
         action="append",
-        default=[],
         metavar="DIR",
         help="a folder the page may load meshes and selector files from (besides the working "
         "directory and the upload folder); repeat for more",
     )
-    p.add_argument("--out", default="app_out", metavar="DIR", help="where runs and exports go")
-    p.add_argument("--num", type=int, default=1, metavar="K", help="objectives per run")
-    p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
-    add_set_argument(p, help=None)
-    add_object_cache_argument(p)
-    add_backend_arguments(p)
-    return p
+    out: str = option("app_out", metavar="DIR", help="where runs and exports go")
+    num: int = option(1, metavar="K", help="objectives per run")
+    seed: int = option(0, help="objective sampling seed")
+
+    def choices(self):
+        """The page's first `graspxl_jax.app.Choices` (a procedural object by its name)."""
+        from graspxl_jax.app import Choices
+
+        builtin = self.object.startswith("procedural:")
+        return Choices(
+            hand=self.hand,
+            policy=self.policy[0] if self.policy else None,
+            object_path=None if builtin else self.object,
+            object_name=self.object.removeprefix("procedural:") if builtin else None,
+            num=self.num,
+            seed=self.seed,
+            overrides=self.set,
+            backend=self.backend,
+            threads=self.threads,
+            object_cache=self.object_cache,
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Serve until interrupted; returns the exit status (2 when the first choices fail)."""
-    from graspxl_jax.app import Choices, GraspApp
+    from graspxl_jax.app import GraspApp
     from graspxl_jax.app.access import is_loopback
     from graspxl_jax.errors import GraspXLError
 
-    args = build_parser().parse_args(argv)
+    args = AppOptions.parse(argv)
     if not is_loopback(args.host) and not args.expose:
         return fail(
             f"--host {args.host} would serve the app to other machines: add --expose if that is "
@@ -89,21 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     except GraspXLError as e:
         return fail(e)
     enable_compile_cache()
-    choices = Choices(
-        hand=args.hand,
-        policy=args.policy[0] if args.policy else None,
-        object_path=args.object,
-        object_name=None if args.object else args.object_name,
-        num=args.num,
-        seed=args.seed,
-        overrides=tuple(args.set),
-        backend=args.backend,
-        threads=args.threads,
-        object_cache=args.object_cache,
-    )
     try:
         app = GraspApp(
-            choices,
+            args.choices(),
             host=args.host,
             port=args.port,
             out_dir=args.out,

@@ -1,23 +1,21 @@
-"""The app's choices as the rollout CLI's flags: one `Choices` maps 1:1 onto a command line.
+"""The app's choices as the rollout command's options: one `Choices` maps 1:1 onto one
+`graspxl_jax.rollout.cli.RolloutOptions`.
 
-The page never builds rollout inputs itself: `Choices.argv` writes the flags of
-``python -m graspxl_jax.rollout``, and `Choices.inputs` parses them with that CLI's own parser
-(`graspxl_jax.rollout.cli.build_parser`, `inputs_from_args`). What runs in the page is
-therefore exactly what the shown command line runs.
+The page never builds rollout inputs itself: `Choices.options` is the rollout command's own
+options dataclass (built directly, no command line parsed), `Choices.inputs` its checked inputs
+(`RolloutOptions.inputs`, what the command runs), and the command line the page shows is that
+dataclass's flags (`RolloutOptions.argv`). What runs in the page is therefore exactly what the
+shown command line runs.
 """
 
 from __future__ import annotations
 
-import argparse
-import contextlib
 import dataclasses
-import io
 import json
-import shlex
 
 import numpy as np
 
-from graspxl_jax.errors import GraspXLError, ObjectiveError
+from graspxl_jax.errors import ObjectiveError
 
 DIGITS = 4
 """Decimals of vectors and angles on the command line (0.1 mm, 1e-4 rad)."""
@@ -51,12 +49,13 @@ def unit_heading(v) -> tuple[float, float, float]:
 
 @dataclasses.dataclass(frozen=True)
 class Choices:
-    """What the user picked in the page; every field is one rollout CLI flag.
+    """What the user picked in the page; every field is one rollout option (`options`).
 
     Attributes:
       hand: ``--hand``; policy: ``--policy`` (None: the shipped policy, else PD; ``"pd"``;
         or a directory).
-      object_path / object_name: ``--object MESH`` / ``--object-name NAME`` (one of them).
+      object_path / object_name: a mesh file / a built-in ``<family>-<seed>`` (one of them;
+        ``--object MESH`` / ``--object procedural:NAME``, `source`).
       heading: ``--heading x,y,z`` or None (sampled); rotation: ``--rotation RAD`` or None;
         midpoint: ``--midpoint x,y,z`` or None.
       graspable: ``--graspable SELECTOR`` (parsed JSON) or None (the object's own labels).
@@ -85,66 +84,42 @@ class Choices:
         return dataclasses.replace(self, **changes)
 
     @property
-    def source_flag(self) -> list[str]:
-        """``["--object", MESH]`` or ``["--object-name", NAME]``."""
+    def source(self) -> str:
+        """The ``--object`` value: the mesh path, or ``procedural:<name>`` of a built-in."""
         if self.object_path is not None:
-            return ["--object", str(self.object_path)]
-        return ["--object-name", str(self.object_name)]
+            return str(self.object_path)
+        return f"procedural:{self.object_name}"
+
+    def options(self, out: str | None = None):
+        """The rollout command's `RolloutOptions` for these choices (``--out out`` when given;
+        vectors and angles as the command line writes them, `fmt_vector`, `fmt_number`)."""
+        from graspxl_jax.rollout.cli import RolloutOptions
+
+        graspable = self.graspable
+        return RolloutOptions(
+            hand=self.hand,
+            policy=None if self.policy is None else str(self.policy),
+            object=self.source,
+            heading=None if self.heading is None else fmt_vector(self.heading),
+            rotation=None if self.rotation is None else fmt_number(self.rotation),
+            midpoint=None if self.midpoint is None else fmt_vector(self.midpoint),
+            graspable=None if graspable is None else json.dumps(graspable, separators=(",", ":")),
+            num=self.num,
+            seed=self.seed,
+            set=tuple(self.overrides),
+            backend=self.backend,
+            threads=self.threads,
+            object_cache=None if self.object_cache is None else str(self.object_cache),
+            **({} if out is None else {"out": str(out)}),
+        )
 
     def argv(self, out: str | None = None) -> list[str]:
-        """The rollout CLI's arguments for these choices (``--out out`` when given).
-
-        Values starting with ``-`` are written ``--flag=value`` (argparse would read them as
-        flags).
-        """
-        args = ["--hand", self.hand]
-        if self.policy is not None:
-            args += ["--policy", str(self.policy)]
-        args += self.source_flag
-
-        def flag(name, value):
-            return [f"{name}={value}"] if value.startswith("-") else [name, value]
-
-        if self.heading is not None:
-            args += flag("--heading", fmt_vector(self.heading))
-        if self.rotation is not None:
-            args += flag("--rotation", fmt_number(self.rotation))
-        if self.midpoint is not None:
-            args += flag("--midpoint", fmt_vector(self.midpoint))
-        if self.graspable is not None:
-            args += ["--graspable", json.dumps(self.graspable, separators=(",", ":"))]
-        args += ["--num", str(self.num), "--seed", str(self.seed)]
-        if self.backend != "auto":
-            args += ["--backend", self.backend]
-        if self.threads is not None:
-            args += ["--threads", str(self.threads)]
-        if self.object_cache is not None:
-            args += ["--object-cache", str(self.object_cache)]
-        if out is not None:
-            args += ["--out", str(out)]
-        if self.overrides:
-            args += ["--set", *self.overrides]
-        return args
+        """The rollout command's arguments for these choices (`RolloutOptions.argv`)."""
+        return self.options(out).argv()
 
     def command_line(self, out: str | None = None) -> str:
         """The equivalent shell command, ``python -m graspxl_jax.rollout ...``."""
-        return shlex.join(["python", "-m", "graspxl_jax.rollout", *self.argv(out)])
-
-    def parse(self, out: str | None = None) -> argparse.Namespace:
-        """`argv` through the rollout CLI's own parser.
-
-        Raises:
-          GraspXLError: the parser rejected a value (its message, not an exit).
-        """
-        from graspxl_jax.rollout.cli import build_parser
-
-        err = io.StringIO()
-        try:
-            with contextlib.redirect_stderr(err):
-                return build_parser().parse_args(self.argv(out))
-        except SystemExit:
-            lines = [x for x in err.getvalue().strip().splitlines() if x]
-            raise GraspXLError(lines[-1] if lines else "bad arguments") from None
+        return self.options(out).command_line()
 
     def inputs(self):
         """The checked rollout `Inputs` (no mesh processing, no compile).
@@ -152,6 +127,4 @@ class Choices:
         Raises:
           GraspXLError: (a subclass for) the first bad input.
         """
-        from graspxl_jax.rollout.cli import inputs_from_args
-
-        return inputs_from_args(self.parse())
+        return self.options().inputs()

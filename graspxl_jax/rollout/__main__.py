@@ -1,6 +1,6 @@
-"""``python -m graspxl_jax.rollout [--hand mano] [--policy DIR|pd] [--object MESH | ...]``:
-one object, K objectives, motion, metrics, video and exports. Its arguments and usage:
-`graspxl_jax.rollout.cli`; see docs/rollout.md.
+"""``python -m graspxl_jax.rollout [--hand mano] [--policy DIR|pd] [--object SRC] ...``:
+one object, K objectives, motion, metrics, video and exports. Its options and usage:
+`graspxl_jax.rollout.cli.RolloutOptions`; see docs/rollout.md.
 """
 
 from __future__ import annotations
@@ -9,15 +9,15 @@ import os
 import pathlib
 
 from graspxl_jax.cli import enable_compile_cache, exit_status, import_command_line_hand
-from graspxl_jax.rollout.cli import build_parser, inputs_from_args
+from graspxl_jax.rollout.cli import RolloutOptions
 
 
-def run(args) -> dict:
-    """Roll out as the CLI's arguments say; returns the files written by role."""
+def run(args: RolloutOptions) -> dict:
+    """Roll out as the options say; returns the files written by role."""
     from graspxl_jax.rollout.run import generate
 
     import_command_line_hand(args.hand)
-    inputs = inputs_from_args(args)
+    inputs = args.inputs()
     result = generate(
         inputs,
         args.out,
@@ -51,7 +51,7 @@ def run(args) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status (2 on a GraspXLError)."""
-    args = build_parser().parse_args(argv)
+    args = RolloutOptions.parse(argv)
     enable_compile_cache()
     return exit_status(lambda: run(args))
 

@@ -1,91 +1,91 @@
-"""``python -m graspxl_jax.rollout [--hand mano] [--policy DIR|pd] [--object MESH |
---object-name NAME] [--heading x,y,z] [--rotation RAD] [--midpoint x,y,z] [--graspable
-SELECTOR] [--num K] [--seed S] [--out DIR] [--export-meshes [obj|glb]]``.
+"""``python -m graspxl_jax.rollout [--hand mano] [--policy DIR|pd] [--object SRC]
+[--heading x,y,z] [--rotation RAD] [--midpoint x,y,z] [--graspable SELECTOR] [--num K]
+[--seed S] [--out DIR] [--export-meshes [obj|glb]]``.
 
 Grasps one object with K objectives in one batch and writes ``motion.npz``, ``metrics.json``,
 ``video.mp4``, ``video.gif`` and the original GraspXL layout (``graspxl/``) to ``--out``
-(default ``./rollout_out``). With no arguments: the shipped MANO policy (the PD baseline
+(default ``./rollout_out``). ``--object`` is a mesh or URDF file or a procedural name, as one
+source of train's ``--objects``. With no arguments: the shipped MANO policy (the PD baseline
 while none is shipped), ``procedural:mug-0000`` and one sampled objective. See
 docs/rollout.md.
 """
 
-# The rollout CLI's arguments (this docstring is its --help): `build_parser` and
-# `inputs_from_args`, shared by the command (``rollout/__main__.py``) and the app, whose
-# choices are that command line.
+# The rollout's options (this docstring is its --help): `RolloutOptions`, shared by the command
+# (``rollout/__main__.py``) and the app, which builds one from its choices.
 
 from __future__ import annotations
 
-import argparse
+from graspxl_jax.cli import BackendOptions, ObjectCacheOption, ProgressOption, SetOption
+from graspxl_jax.options import frozen, option
 
-from graspxl_jax.cli import (
-    add_backend_arguments,
-    add_object_cache_argument,
-    add_progress_argument,
-    add_set_argument,
-)
+OBJECT_NAME_REMOVED = {"--object-name": "use --object procedural:NAME (e.g. procedural:mug-0000)"}
+"""The flag ``--object`` replaced (the rollout's and the app's)."""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The CLI's argument parser."""
-    p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.rollout",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+@frozen
+class RolloutOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOption):
+    """The rollout command's options (each field one flag; ``--help`` says what it means)."""
+
+    PROG = "python -m graspxl_jax.rollout"
+    RAW_DESCRIPTION = True
+    REMOVED = OBJECT_NAME_REMOVED
+
+    hand: str | None = option(None, help="hand name (default: the policy's, else mano)")
+    policy: str | None = option(
+        None, metavar="DIR", help="run or checkpoint directory, or 'pd' for the baseline"
     )
-    p.add_argument("--hand", help="hand name (default: the policy's, else mano)")
-    p.add_argument(
-        "--policy", metavar="DIR", help="run or checkpoint directory, or 'pd' for the baseline"
+    object: str | None = option(
+        None,
+        metavar="SRC",
+        help="mesh or URDF file, or procedural:<family>-<seed> (default procedural:mug-0000)",
     )
-    what = p.add_mutually_exclusive_group()
-    what.add_argument("--object", metavar="MESH", help="mesh or URDF file")
-    what.add_argument(
-        "--object-name", metavar="NAME", help="built-in object, e.g. mug-0000 (the default)"
+    heading: str | None = option(None, metavar="x,y,z", help="approach direction (world frame)")
+    rotation: str | None = option(None, metavar="RAD", help="wrist roll about the heading (rad)")
+    midpoint: str | None = option(
+        None, metavar="x,y,z", help="target hand midpoint (world frame, m)"
     )
-    p.add_argument("--heading", metavar="x,y,z", help="approach direction (world frame)")
-    p.add_argument("--rotation", metavar="RAD", help="wrist roll about the heading (rad)")
-    p.add_argument("--midpoint", metavar="x,y,z", help="target hand midpoint (world frame, m)")
-    p.add_argument(
-        "--graspable", metavar="SELECTOR", help="graspable-area selector: JSON text or .json file"
+    graspable: str | None = option(
+        None, metavar="SELECTOR", help="graspable-area selector: JSON text or .json file"
     )
-    p.add_argument("--num", type=int, default=1, metavar="K", help="objectives (worlds), 1 batch")
-    p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
-    p.add_argument("--out", default="rollout_out", metavar="DIR", help="output directory")
-    p.add_argument(
-        "--export-meshes",
+    num: int = option(1, metavar="K", help="objectives (worlds), 1 batch")
+    seed: int = option(0, help="objective sampling seed")
+    out: str = option("rollout_out", metavar="DIR", help="output directory")
+    export_meshes: str | None = option(
+        None,
         nargs="?",
         const="obj",
         choices=("obj", "glb"),
         metavar="obj|glb",
         help="also write per-frame hand and object meshes (default format obj)",
     )
-    add_set_argument(p)
-    p.add_argument("--no-video", action="store_true", help="skip rendering")
-    add_object_cache_argument(p)
-    add_backend_arguments(p)
-    add_progress_argument(p)
-    return p
+    no_video: bool = option(False, help="skip rendering")
 
+    def inputs(self):
+        """The checked `graspxl_jax.rollout.Inputs` of these options (what the command and
+        the app roll out; no mesh processing, no compile).
 
-def inputs_from_args(args):
-    """The checked `Inputs` of the CLI's parsed arguments (what `run` rolls out; the app too).
+        Raises:
+          GraspXLError: (a subclass for) the first bad input.
+        """
+        from graspxl_jax.rollout.run import check_inputs
 
-    Raises:
-      GraspXLError: (a subclass for) the first bad input.
-    """
-    from graspxl_jax.rollout.run import check_inputs
+        return check_inputs(
+            hand=self.hand,
+            policy=self.policy,
+            source=self.object,
+            heading=self.heading,
+            rotation=self.rotation,
+            midpoint=self.midpoint,
+            graspable=self.graspable,
+            num=self.num,
+            seed=self.seed,
+            overrides=self.set,
+            backend=self.backend,
+            threads=self.threads,
+        )
 
-    return check_inputs(
-        hand=args.hand,
-        policy=args.policy,
-        object_path=args.object,
-        object_name=args.object_name,
-        heading=args.heading,
-        rotation=args.rotation,
-        midpoint=args.midpoint,
-        graspable=args.graspable,
-        num=args.num,
-        seed=args.seed,
-        overrides=args.set,
-        backend=args.backend,
-        threads=args.threads,
-    )
+    def command_line(self) -> str:
+        """The equivalent shell command, ``python -m graspxl_jax.rollout ...``."""
+        import shlex
+
+        return shlex.join([*self.PROG.split(), *self.argv()])

@@ -24,7 +24,7 @@ from graspxl_jax.env import WorldBatch, episode_steps, make_batched_env
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.hands import HandSpec
-from graspxl_jax.objects import ObjectAsset, parse_selector, prepare_contained
+from graspxl_jax.objects import ObjectAsset, expand_sources, parse_selector, prepare_contained
 from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
 from graspxl_jax.rollout import export, video
 from graspxl_jax.rollout.motion import build_motion, metrics_summary, save_motion
@@ -61,35 +61,43 @@ class Inputs:
     scene: SceneConfig | None = None
 
 
-def resolve_source(object_path: str | None = None, object_name: str | None = None) -> str:
-    """The object source of ``--object MESH`` or ``--object-name NAME`` (default
-    `DEFAULT_OBJECT`).
+def resolve_source(source: str | None = None) -> str:
+    """The object source of ``--object SRC``, read as one source of train's ``--objects``
+    (`graspxl_jax.objects.expand_sources`): a mesh or URDF file, ``procedural:<family>-<seed>``
+    or ``pybullet_data:<path>``; None is `DEFAULT_OBJECT`.
 
     Raises:
-      MeshError: both given, a missing file, or an unknown procedural name.
+      MeshError: a missing file, an unknown procedural name, or a source (a folder, a list)
+        that names other than one object.
     """
-    if object_path is not None and object_name is not None:
-        raise MeshError("give --object MESH or --object-name NAME, not both")
-    if object_path is not None:
-        path = pathlib.Path(object_path)
-        if not path.is_file():
-            raise MeshError(f"mesh file {path} does not exist")
-        return str(path)
-    name = (object_name or DEFAULT_OBJECT).removeprefix(PROCEDURAL_PREFIX)
-    family, _, seed = name.rpartition("-")
-    if family not in FAMILIES or not seed.isdigit():
+    text = DEFAULT_OBJECT if source is None else str(source)
+    found = expand_sources([text])
+    if len(found) != 1:
         raise MeshError(
-            f"unknown object name {object_name!r}: expected <family>-<seed> (e.g. mug-0000) "
-            f"with family in {sorted(FAMILIES)}"
+            f"--object {text} names {len(found)} objects; a rollout grasps one "
+            "(train and evaluate take --objects)"
         )
-    return f"{PROCEDURAL_PREFIX}{family}-{int(seed):04d}"
+    if found[0].startswith(PROCEDURAL_PREFIX):
+        family, _, seed = found[0].removeprefix(PROCEDURAL_PREFIX).rpartition("-")
+        if family not in FAMILIES or not seed.isdigit():
+            raise MeshError(
+                f"unknown object name {text!r}: expected procedural:<family>-<seed> (e.g. "
+                f"procedural:mug-0000) with family in {sorted(FAMILIES)}"
+            )
+        return f"{PROCEDURAL_PREFIX}{family}-{int(seed):04d}"
+    path = pathlib.Path(found[0])
+    if not path.is_file():
+        raise MeshError(
+            f"mesh file {path} does not exist (a built-in object is "
+            "procedural:<family>-<seed>, e.g. procedural:mug-0000)"
+        )
+    return str(path)
 
 
 def check_inputs(
     hand: str | None = None,
     policy: str | None = None,
-    object_path: str | None = None,
-    object_name: str | None = None,
+    source: str | None = None,
     heading=None,
     rotation=None,
     midpoint=None,
@@ -105,7 +113,7 @@ def check_inputs(
     Args:
       hand: hand name (None: the policy's, else ``"mano"``), or ``module:ATTR``.
       policy: a policy directory, ``"pd"``, or None (shipped policy, else PD with a warning).
-      object_path, object_name: see `resolve_source`.
+      source: the object, as ``--object`` takes it (`resolve_source`; None: `DEFAULT_OBJECT`).
       heading, midpoint: ``"x,y,z"`` strings or 3-sequences; rotation: the roll (rad).
       graspable: a selector (dict, list, JSON text or a ``.json`` path), or None.
       num: K worlds (objectives); seed: sampling seed.
@@ -137,7 +145,7 @@ def check_inputs(
         raise ObjectiveError(f"a graspable selector is a JSON object or list, got {selector!r}")
     if isinstance(num, bool) or not isinstance(num, int) or num < 1:
         raise GraspXLError(f"--num must be an integer >= 1, got {num!r}")
-    source = resolve_source(object_path, object_name)
+    source = resolve_source(source)
     cfg, scene = choice.configs(list(overrides))
     return Inputs(
         spec, choice, source, selector, user, num, int(seed), cfg, backend, threads, scene

@@ -113,6 +113,14 @@ class DataRootOption(Options):
 
 
 @frozen
+class PrepareOptions(DataRootOption, ObjectCacheOption):
+    """How a command that takes ``--objects`` prepares them: ``--data-root``,
+    ``--object-cache`` and ``--jobs``."""
+
+    jobs: int = option(1, help="processes preparing uncached objects")
+
+
+@frozen
 class ProgressOption(Options):
     """``--no-progress``."""
 
@@ -123,12 +131,17 @@ SET_HELP = "run config overrides (env.*, scene.*, reward.free.*), e.g. env.episo
 _SET = dict(nargs="+", action="extend", metavar="KEY=VALUE")
 
 
+def set_option(help: str | None = SET_HELP):
+    """The ``--set KEY=VALUE ...`` field (`SetOption`'s), with a command's own ``help``."""
+    return option((), help=help, **_SET)
+
+
 @frozen
 class SetOption(Options):
     """``--set KEY=VALUE ...`` (repeatable; run config overrides,
     `graspxl_jax.config.apply_overrides`)."""
 
-    set: tuple[str, ...] = option((), help=SET_HELP, **_SET)
+    set: tuple[str, ...] = set_option()
 
 
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:

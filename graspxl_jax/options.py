@@ -111,8 +111,9 @@ class Options:
     def _fields(cls) -> list[dataclasses.Field]:
         """The fields, the class's own first (shared options come after, as in ``--help``)."""
         own = cls.__dict__.get("__annotations__", {})
-        fields = dataclasses.fields(cls)
-        return [f for f in fields if f.name in own] + [f for f in fields if f.name not in own]
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        first = [fields[name] for name in own if name in fields]
+        return first + [f for name, f in fields.items() if name not in own]
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> argparse.ArgumentParser:

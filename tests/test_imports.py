@@ -22,7 +22,7 @@ import pytest
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "graspxl_jax"
 
 LAYERS = (
-    ("errors", "rotations", "provenance", "render", "atomic"),
+    ("errors", "rotations", "provenance", "render", "atomic", "options"),
     ("objects",),
     ("hands",),
     ("scene",),

@@ -12,22 +12,21 @@ and every trial. See docs/evaluation.md.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
 
 from graspxl_jax.atomic import write_json
 from graspxl_jax.cli import (
-    add_backend_arguments,
-    add_data_root_argument,
-    add_object_cache_argument,
-    add_progress_argument,
-    add_set_argument,
+    BackendOptions,
+    PrepareOptions,
+    ProgressOption,
+    SetOption,
     exit_status,
     import_command_line_hand,
 )
 from graspxl_jax.errors import GraspXLError, HandError
+from graspxl_jax.options import frozen, option
 
 PAPER = (  # the paper's Table 2, MANO: success %, midpoint cm, heading rad, rotation rad
     ("paper PartNet", 95.0, 2.85, 0.270, 0.306),
@@ -36,39 +35,37 @@ PAPER = (  # the paper's Table 2, MANO: success %, midpoint cm, heading rad, rot
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The CLI's argument parser."""
-    p = argparse.ArgumentParser(prog="python -m graspxl_jax.evaluate", description=__doc__)
-    who = p.add_mutually_exclusive_group(required=True)
-    who.add_argument(
-        "--policy",
+@frozen
+class EvaluateOptions(SetOption, PrepareOptions, BackendOptions, ProgressOption):
+    """The evaluate command's options (``--policy`` or ``--baseline``, one of them)."""
+
+    PROG = "python -m graspxl_jax.evaluate"
+    REQUIRED_GROUPS = ("who",)
+
+    policy: str | None = option(
+        None,
+        group="who",
         metavar="DIR",
         help="run directory or checkpoint directory, or 'shipped' (the hand's shipped policy)",
     )
-    who.add_argument(
-        "--baseline",
+    baseline: str | None = option(
+        None,
+        group="who",
         choices=("pd", "guidance"),
         help="evaluate a baseline instead: pd (closing heuristic), guidance (zero actions)",
     )
-    p.add_argument("--objects", nargs="+", required=True, help="list files, folders, names")
-    p.add_argument("--per-object", type=int, default=5, metavar="K", help="objectives per object")
-    p.add_argument("--objectives", metavar="FILE", help="JSON objectives (docs/evaluation.md)")
-    p.add_argument("--seed", type=int, default=0, help="objective sampling seed")
-    p.add_argument("--json", metavar="OUT", help="write the results here")
-    p.add_argument("--hand", help="hand (the baseline's; a policy's must match)")
-    add_set_argument(p)
-    add_data_root_argument(p)
-    add_object_cache_argument(p)
-    p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
-    p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per env batch")
-    p.add_argument(
-        "--resume-dir",
-        default=None,
-        help="keep each finished batch here; the same command run again skips them",
+    objects: tuple[str, ...] = option(help="list files, folders, names")
+    per_object: int = option(5, metavar="K", help="objectives per object")
+    objectives: str | None = option(
+        None, metavar="FILE", help="JSON objectives (docs/evaluation.md)"
     )
-    add_backend_arguments(p)
-    add_progress_argument(p)
-    return p
+    seed: int = option(0, help="objective sampling seed")
+    json: str | None = option(None, metavar="OUT", help="write the results here")
+    hand: str | None = option(None, help="hand (the baseline's; a policy's must match)")
+    max_worlds: int = option(4096, help="most worlds per env batch")
+    resume_dir: str | None = option(
+        None, help="keep each finished batch here; the same command run again skips them"
+    )
 
 
 def controller_of(args):
@@ -168,7 +165,7 @@ def run(args) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status (2 on a GraspXLError)."""
-    args = build_parser().parse_args(argv)
+    args = EvaluateOptions.parse(argv)
     return exit_status(lambda: run(args))
 
 

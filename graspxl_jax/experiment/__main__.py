@@ -8,44 +8,39 @@ table [--out docs/results.md]`` renders the tables from the result files.
 
 from __future__ import annotations
 
-import argparse
 import os
 import pathlib
 import sys
 
 from graspxl_jax.atomic import write_text
-from graspxl_jax.cli import (
-    add_data_root_argument,
-    add_object_cache_argument,
-    add_progress_argument,
-    enable_compile_cache,
-    fail,
-)
+from graspxl_jax.cli import PrepareOptions, ProgressOption, enable_compile_cache, fail
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.experiment.config import DEFAULT_CONFIGS, DEFAULT_ROOT
+from graspxl_jax.options import frozen, option
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The CLI's argument parser."""
-    p = argparse.ArgumentParser(prog="python -m graspxl_jax.experiment", description=__doc__)
-    p.add_argument("names", nargs="+", metavar="NAME", help="rows (or patterns), list, table")
-    p.add_argument("--dry-run", action="store_true", help="say what would run; run nothing")
-    p.add_argument("--steps", type=int, help="total training steps (a run directory of its own)")
-    p.add_argument("--max-minutes", type=float, help="stop training between chunks before this")
-    p.add_argument("--per-object", type=int, metavar="K", help="objectives per object instead")
-    who = p.add_mutually_exclusive_group()
-    who.add_argument("--policy", metavar="DIR", help="evaluate this run/checkpoint, no training")
-    who.add_argument("--shipped", action="store_true", help="evaluate graspxl_jax/policies/<hand>")
-    p.add_argument("--partial", action="store_true", help="evaluate an incomplete run anyway")
-    p.add_argument("--root", default=str(DEFAULT_ROOT), help="holds runs/ and results/")
-    p.add_argument("--configs", default=str(DEFAULT_CONFIGS), help="the row configs folder")
-    p.add_argument("--out", help="table: write here instead of stdout")
-    add_object_cache_argument(p)
-    p.add_argument("--jobs", type=int, default=1, help="processes preparing uncached objects")
-    add_data_root_argument(p)
-    p.add_argument("--max-worlds", type=int, default=4096, help="most worlds per eval batch")
-    add_progress_argument(p, help="no progress bars")
-    return p
+@frozen
+class ExperimentOptions(PrepareOptions, ProgressOption):
+    """The experiment command's options."""
+
+    PROG = "python -m graspxl_jax.experiment"
+
+    names: tuple[str, ...] = option(
+        positional=True, nargs="+", metavar="NAME", help="rows (or patterns), list, table"
+    )
+    dry_run: bool = option(False, help="say what would run; run nothing")
+    steps: int | None = option(None, help="total training steps (a run directory of its own)")
+    max_minutes: float | None = option(None, help="stop training between chunks before this")
+    per_object: int | None = option(None, metavar="K", help="objectives per object instead")
+    policy: str | None = option(
+        None, group="who", metavar="DIR", help="evaluate this run/checkpoint, no training"
+    )
+    shipped: bool = option(False, group="who", help="evaluate graspxl_jax/policies/<hand>")
+    partial: bool = option(False, help="evaluate an incomplete run anyway")
+    root: str = option(str(DEFAULT_ROOT), help="holds runs/ and results/")
+    configs: str = option(str(DEFAULT_CONFIGS), help="the row configs folder")
+    out: str | None = option(None, help="table: write here instead of stdout")
+    max_worlds: int = option(4096, help="most worlds per eval batch")
 
 
 def _list(catalogue) -> str:
@@ -58,15 +53,15 @@ def _list(catalogue) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status (2 on a GraspXLError)."""
-    args = build_parser().parse_args(argv)
+    args = ExperimentOptions.parse(argv)
     from graspxl_jax.experiment.config import load_catalogue
 
     try:
         catalogue = load_catalogue(args.configs)
-        if args.names == ["list"]:
+        if args.names == ("list",):
             print(_list(catalogue))
             return 0
-        if args.names == ["table"]:
+        if args.names == ("table",):
             from graspxl_jax.experiment.table import render
 
             text = render(catalogue, pathlib.Path(args.root) / "results")

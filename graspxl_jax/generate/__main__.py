@@ -14,83 +14,70 @@ the shards). Its benchmark: ``python -m graspxl_jax.bench generate`` (`graspxl_j
 
 from __future__ import annotations
 
-import argparse
 import os
 import pathlib
 import sys
 
 from graspxl_jax.cli import (
-    add_backend_arguments,
-    add_data_root_argument,
-    add_object_cache_argument,
-    add_progress_argument,
-    add_set_argument,
+    BackendOptions,
+    PrepareOptions,
+    ProgressOption,
+    SetOption,
     enable_compile_cache,
     exit_status,
     fail,
     import_command_line_hand,
 )
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.options import Options, frozen, option
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The generator's argument parser."""
-    p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.generate",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "--policy",
-        default="shipped",
+@frozen
+class GenerateOptions(SetOption, PrepareOptions, BackendOptions, ProgressOption):
+    """The generator's options."""
+
+    PROG = "python -m graspxl_jax.generate"
+    RAW_DESCRIPTION = True
+
+    policy: str = option(
+        "shipped",
         metavar="DIR|shipped|pd",
         help="run or checkpoint directory, 'shipped' (the hand's shipped policy; the "
         "default), or 'pd' for the PD baseline",
     )
-    p.add_argument("--hand", help="hand (needed with pd; a policy's must match)")
-    p.add_argument("--objects", nargs="+", required=True, help="list files, folders, names")
-    p.add_argument(
-        "--per-object",
-        type=int,
-        required=True,
-        metavar="K",
-        help="objectives (sequences) per object",
+    hand: str | None = option(None, help="hand (needed with pd; a policy's must match)")
+    objects: tuple[str, ...] = option(help="list files, folders, names")
+    per_object: int = option(metavar="K", help="objectives (sequences) per object")
+    out: str = option(metavar="DIR", help="dataset folder")
+    shard_size: int = option(256, metavar="S", help="sequences per shard")
+    batch: int | None = option(
+        None, metavar="B", help="sequences per device batch, a multiple of S (default S)"
     )
-    p.add_argument("--out", required=True, metavar="DIR", help="dataset folder")
-    p.add_argument("--shard-size", type=int, default=256, metavar="S", help="sequences per shard")
-    p.add_argument(
-        "--batch",
-        type=int,
-        metavar="B",
-        help="sequences per device batch, a multiple of S (default S)",
+    seed: int = option(0, help="objective seed")
+    pieces: int = option(
+        8, metavar="P", help="object piece slots of the scene (objects with more fail)"
     )
-    p.add_argument("--seed", type=int, default=0, help="objective seed")
-    p.add_argument(
-        "--pieces",
-        type=int,
-        default=8,
-        metavar="P",
-        help="object piece slots of the scene (objects with more fail)",
-    )
-    add_set_argument(p)
-    p.add_argument(
-        "--ray",
+    ray: str | None = option(
+        None,
         nargs="?",
         const="local",
         metavar="ADDRESS",
         help="prepare with Ray: a private local one, or a cluster's",
     )
-    p.add_argument(
-        "--jobs", type=int, default=1, help="local processes (or local Ray CPUs) preparing objects"
-    )
-    add_object_cache_argument(p)
-    add_data_root_argument(p, help="where the lists' shared data lives (default $GRASPXL_DATA)")
-    p.add_argument("--coordinator", metavar="HOST:PORT", help="jax.distributed coordinator")
-    p.add_argument("--num-processes", type=int, help="processes (hosts) in all")
-    p.add_argument("--process-id", type=int, help="this process's number")
-    add_backend_arguments(p)
-    add_progress_argument(p)
-    return p
+    jobs: int = option(1, help="local processes (or local Ray CPUs) preparing objects")
+    coordinator: str | None = option(None, metavar="HOST:PORT", help="jax.distributed coordinator")
+    num_processes: int | None = option(None, help="processes (hosts) in all")
+    process_id: int | None = option(None, help="this process's number")
+
+
+@frozen
+class MergeOptions(Options):
+    """``merge OUT``'s options."""
+
+    PROG = "python -m graspxl_jax.generate merge"
+    DESCRIPTION = "Rebuild a dataset's index.jsonl and failures.json from its shards."
+
+    out: str = option(positional=True, help="dataset folder")
 
 
 def _check(args) -> None:
@@ -203,9 +190,7 @@ def merge_main(argv: list[str]) -> int:
 
     from graspxl_jax.generate import shards
 
-    p = argparse.ArgumentParser(prog="python -m graspxl_jax.generate merge")
-    p.add_argument("out", help="dataset folder")
-    args = p.parse_args(argv)
+    args = MergeOptions.parse(argv)
     path = pathlib.Path(args.out) / shards.DATASET
     if not path.is_file():
         return fail(f"{path} does not exist (not a dataset folder)")
@@ -220,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["merge"]:
         return merge_main(argv[1:])
-    args = build_parser().parse_args(argv)
+    args = GenerateOptions.parse(argv)
     return exit_status(lambda: run(args))
 
 

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import argparse
 import collections
 import json
 import pathlib
@@ -15,8 +14,30 @@ from graspxl_jax.cli import fail
 from graspxl_jax.errors import HandError
 from graspxl_jax.hands.registry import HANDS, load_hand
 from graspxl_jax.hands.spec import HAND_PREFIX, WRIST_JOINTS
+from graspxl_jax.options import Options, frozen, option
 
 _DOF = {0: 6, 1: 3, 2: 1, 3: 1}  # free, ball, slide, hinge
+
+
+@frozen
+class HandsOptions(Options):
+    """The hands command's options."""
+
+    PROG = "python -m graspxl_jax.hands"
+
+    json: bool = option(False, help="print a JSON list instead")
+    render: str | None = option(None, metavar="DIR", help="also write <DIR>/<hand>.png")
+    write_files: str | None = option(
+        None,
+        metavar="DIR",
+        help="write DIR/<hand>/<hand>.xml and scene.xml of our own hands (mano, faive), and stop",
+    )
+    hands: tuple[str, ...] = option(
+        default_factory=lambda: tuple(HANDS),
+        positional=True,
+        nargs="*",
+        help="hands (default: all)",
+    )
 
 
 def describe(name: str) -> dict:
@@ -74,16 +95,8 @@ def render_open_pose(name: str, path: pathlib.Path, size: int = 360) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m graspxl_jax.hands", description=__doc__)
-    parser.add_argument("--json", action="store_true", help="print a JSON list instead")
-    parser.add_argument("--render", metavar="DIR", help="also write <DIR>/<hand>.png")
-    parser.add_argument(
-        "--write-files",
-        metavar="DIR",
-        help="write DIR/<hand>/<hand>.xml and scene.xml of our own hands (mano, faive), and stop",
-    )
-    parser.add_argument("hands", nargs="*", default=list(HANDS), help="hands (default: all)")
-    args = parser.parse_args(argv)
+    """Print the hand table (or JSON); returns the exit status (2 on a HandError)."""
+    args = HandsOptions.parse(argv)
     if args.write_files:
         from graspxl_jax.hands.files import write_hand_files
 

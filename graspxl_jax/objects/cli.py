@@ -20,52 +20,55 @@ from graspxl_jax.objects.errors import ObjectError
 from graspxl_jax.objects.parallel import LOCAL_RAY, run_prepare
 from graspxl_jax.objects.sources import expand_sources
 from graspxl_jax.objects.worker import DEFAULT_MEMORY_GIB, DEFAULT_SECONDS, WorkerLimits
+from graspxl_jax.options import Options, frozen, option
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The command-line parser."""
-    parser = argparse.ArgumentParser(prog="python -m graspxl_jax.objects")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("prepare", help="turn meshes / URDFs / procedural names into assets")
-    p.add_argument("src", nargs="+", help="files, folders, .txt lists or procedural:<name>")
-    p.add_argument("--out", required=True, type=pathlib.Path, help="output folder")
-    p.add_argument("--scale", default="keep", help="keep | FACTOR | objaverse[:small|medium|large]")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
-    p.add_argument(
-        "--ray",
+@frozen
+class ObjectsPrepareOptions(Options):
+    """``prepare``'s options."""
+
+    src: tuple[str, ...] = option(
+        positional=True, help="files, folders, .txt lists or procedural:<name>"
+    )
+    out: pathlib.Path = option(type=pathlib.Path, help="output folder")
+    scale: str = option("keep", help="keep | FACTOR | objaverse[:small|medium|large]")
+    jobs: int = option(os.cpu_count() or 1, help="worker processes")
+    ray: str | None = option(
+        None,
         nargs="?",
         const=LOCAL_RAY,
-        default=None,
         metavar="ADDRESS",
         help="run as Ray tasks: a local Ray, or the cluster at ADDRESS",
     )
-    p.add_argument(
-        "--time-limit",
-        type=float,
-        default=DEFAULT_SECONDS,
+    time_limit: float = option(
+        DEFAULT_SECONDS,
         metavar="S",
         help=f"seconds per object before its worker is killed (0: none; {DEFAULT_SECONDS:g})",
     )
-    p.add_argument(
-        "--memory-limit",
-        type=float,
-        default=DEFAULT_MEMORY_GIB,
+    memory_limit: float = option(
+        DEFAULT_MEMORY_GIB,
         metavar="GIB",
         help=f"address space per worker, GiB (0: none; {DEFAULT_MEMORY_GIB:g}; Linux only)",
     )
-    p.add_argument("--graspable", default=None, help="JSON selector (text or .json file)")
-    p.add_argument("--pieces", type=int, default=ObjectConfig.max_pieces, help="piece budget P")
-    p.add_argument(
-        "--vertices", type=int, default=ObjectConfig.max_hull_vertices, help="hull vertex cap V"
-    )
-    p.add_argument("--no-filter", action="store_true", help="skip the paper's size filter")
-    p.add_argument("--cache-dir", default=None, help="cache root (default $GRASPXL_CACHE)")
-    p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    graspable: str | None = option(None, help="JSON selector (text or .json file)")
+    pieces: int = option(ObjectConfig.max_pieces, help="piece budget P")
+    vertices: int = option(ObjectConfig.max_hull_vertices, help="hull vertex cap V")
+    no_filter: bool = option(False, help="skip the paper's size filter")
+    cache_dir: str | None = option(None, help="cache root (default $GRASPXL_CACHE)")
+    no_cache: bool = option(False, help="neither read nor write the cache")
+    quiet: bool = option(False, help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser: its subcommand ``prepare`` (`ObjectsPrepareOptions`)."""
+    parser = argparse.ArgumentParser(prog="python -m graspxl_jax.objects")
+    sub = parser.add_subparsers(dest="command", required=True)
+    prepare = "turn meshes / URDFs / procedural names into assets"
+    ObjectsPrepareOptions.add_arguments(sub.add_parser("prepare", help=prepare))
     return parser
 
 
-def prepare_command(args: argparse.Namespace) -> dict:
+def prepare_command(args: ObjectsPrepareOptions) -> dict:
     """Run ``prepare``; write ``manifest.jsonl``, ``summary.json`` and ``assets/``.
 
     Returns:
@@ -122,7 +125,7 @@ def prepare_command(args: argparse.Namespace) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; exit status 0 when every input got a manifest line."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = ObjectsPrepareOptions.from_args(parser.parse_args(argv))
     try:
         summary = prepare_command(args)
     except (ValueError, ObjectError) as e:  # a bad option, not a bad input

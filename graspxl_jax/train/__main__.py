@@ -10,50 +10,46 @@ continues a run from its latest complete checkpoint with its own settings (any `
 
 from __future__ import annotations
 
-import argparse
 import os
 import pathlib
 import time
 
 from graspxl_jax.cli import (
-    add_backend_arguments,
-    add_object_cache_argument,
-    add_progress_argument,
-    add_set_argument,
+    BackendOptions,
+    ObjectCacheOption,
+    ProgressOption,
+    SetOption,
     enable_compile_cache,
     fail,
     import_command_line_hand,
+    set_option,
 )
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.options import frozen, option
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The CLI's argument parser."""
-    p = argparse.ArgumentParser(prog="python -m graspxl_jax.train", description=__doc__)
-    p.add_argument("--hand", help="registered hand name, or module:ATTR naming a HandSpec")
-    p.add_argument("--objects", nargs="+", help="list files, procedural names or mesh paths")
-    p.add_argument(
-        "--steps", type=int, help="total control steps (both phases; episodes with --plan)"
+@frozen
+class TrainOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOption):
+    """The train command's options."""
+
+    PROG = "python -m graspxl_jax.train"
+
+    hand: str | None = option(None, help="registered hand name, or module:ATTR naming a HandSpec")
+    objects: tuple[str, ...] | None = option(
+        None, help="list files, procedural names or mesh paths"
     )
-    p.add_argument(
-        "--plan",
-        action="store_true",
-        help="train a grasp-plan policy (one decision per episode; a new run's preset)",
+    steps: int | None = option(None, help="total control steps (both phases; episodes with --plan)")
+    plan: bool = option(
+        False, help="train a grasp-plan policy (one decision per episode; a new run's preset)"
     )
-    add_set_argument(
-        p, help="run config overrides, e.g. ppo.learning_rate=3e-4 env.episode.grasp_steps=80"
+    set: tuple[str, ...] = set_option(
+        "run config overrides, e.g. ppo.learning_rate=3e-4 env.episode.grasp_steps=80"
     )
-    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
-    p.add_argument("--out", metavar="DIR", help="run directory of a new run")
-    add_object_cache_argument(p)
-    p.add_argument(
-        "--max-minutes",
-        type=float,
-        help="wall-time budget: stop between chunks (resumable) rather than run past it",
+    resume: str | None = option(None, metavar="DIR", help="continue the run in DIR")
+    out: str | None = option(None, metavar="DIR", help="run directory of a new run")
+    max_minutes: float | None = option(
+        None, help="wall-time budget: stop between chunks (resumable) rather than run past it"
     )
-    add_backend_arguments(p)
-    add_progress_argument(p)
-    return p
 
 
 def _config(args):
@@ -72,14 +68,14 @@ def _config(args):
             raise GraspXLError(f"--hand {args.hand} but the run in {args.resume} is {cfg.hand}")
         resolve_hand(cfg.hand)  # a module:ATTR hand from the run's manifest: only with --hand
         if args.objects:
-            sources = args.objects
+            sources = list(args.objects)
         if args.plan and not cfg.env.plan.enabled:
             raise GraspXLError(f"--plan but the run in {args.resume} is not a grasp-plan run")
     else:
         if not args.hand:
             raise GraspXLError("--hand is required for a new run")
         cfg = train_config(args.hand, plan=args.plan)
-        sources = args.objects or list(DEFAULT_OBJECTS)
+        sources = list(args.objects or DEFAULT_OBJECTS)
     if args.steps is not None:
         cfg.total_steps = args.steps
     apply_overrides(cfg, args.set)
@@ -88,7 +84,7 @@ def _config(args):
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    args = TrainOptions.parse(argv)
     enable_compile_cache()  # chunks and resumed runs reuse compiles
     from graspxl_jax.train.run import load_objects, train
 

@@ -85,10 +85,11 @@ class Choices:
 
     @property
     def source(self) -> str:
-        """The ``--object`` value: the mesh path, or ``procedural:<name>`` of a built-in."""
+        """The ``--object`` value: the mesh path, or ``procedural:<name>`` of a built-in
+        (``object_name`` with or without the prefix)."""
         if self.object_path is not None:
             return str(self.object_path)
-        return f"procedural:{self.object_name}"
+        return "procedural:" + str(self.object_name).removeprefix("procedural:")
 
     def options(self, out: str | None = None):
         """The rollout command's `RolloutOptions` for these choices (``--out out`` when given;

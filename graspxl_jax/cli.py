@@ -142,14 +142,3 @@ class SetOption(Options):
     `graspxl_jax.config.apply_overrides`)."""
 
     set: tuple[str, ...] = set_option()
-
-
-def add_backend_arguments(p: argparse.ArgumentParser) -> None:
-    """Add `BackendOptions`' ``--backend`` and ``--threads`` to a hand-built parser."""
-    BackendOptions.add_arguments(p)
-
-
-def add_set_argument(p: argparse.ArgumentParser, help: str | None = SET_HELP) -> None:
-    """Add `SetOption`'s ``--set KEY=VALUE ...`` (with its own ``help``) to a hand-built
-    parser."""
-    p.add_argument("--set", default=[], help=help, **_SET)

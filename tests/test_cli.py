@@ -1,18 +1,11 @@
 """The commands' shared helper: a `GraspXLError` becomes ``error: <message>`` on stderr and exit
 status 2; anything else passes through."""
 
-import argparse
-
 import pytest
 
-from graspxl_jax.cli import (
-    ERROR_STATUS,
-    add_backend_arguments,
-    add_set_argument,
-    exit_status,
-    fail,
-)
+from graspxl_jax.cli import ERROR_STATUS, BackendOptions, SetOption, exit_status, fail
 from graspxl_jax.errors import GraspXLError, HandError
+from graspxl_jax.options import frozen
 
 
 def test_errors_exit_with_status_2_and_one_line(capsys):
@@ -30,11 +23,13 @@ def test_errors_exit_with_status_2_and_one_line(capsys):
         exit_status(broken, errors=ValueError)
 
 
+@frozen
+class _Shared(BackendOptions, SetOption):
+    pass
+
+
 def test_shared_options_parse():
-    p = argparse.ArgumentParser()
-    add_backend_arguments(p)
-    add_set_argument(p)
-    args = p.parse_args(["--backend", "native", "--threads", "2", "--set", "a=1", "--set", "b=2"])
-    assert (args.backend, args.threads, args.set) == ("native", 2, ["a=1", "b=2"])
+    args = _Shared.parse(["--backend", "native", "--threads", "2", "--set", "a=1", "--set", "b=2"])
+    assert (args.backend, args.threads, args.set) == ("native", 2, ("a=1", "b=2"))
     with pytest.raises(SystemExit):
-        p.parse_args(["--threads", "0"])
+        _Shared.parse(["--threads", "0"])

@@ -24,6 +24,11 @@ COMMANDS = [
     ("graspxl_jax.experiment.__main__", "ExperimentOptions"),
     ("graspxl_jax.hands.__main__", "HandsOptions"),
     ("graspxl_jax.objects.cli", "ObjectsPrepareOptions"),
+    ("graspxl_jax.bench.env", "BenchEnvOptions"),
+    ("graspxl_jax.bench.generate", "BenchGenerateOptions"),
+    ("graspxl_jax.bench.profile", "BenchProfileOptions"),
+    ("graspxl_jax.bench.clearance", "ClearanceOptions"),
+    ("graspxl_jax.bench.objects", "BenchObjectsOptions"),
 ]
 
 # The fewest arguments each command parses with (its required ones).
@@ -32,6 +37,7 @@ REQUIRED = {
     "GenerateOptions": ["--objects", "a.txt", "--per-object", "2", "--out", "d"],
     "ExperimentOptions": ["list"],
     "ObjectsPrepareOptions": ["procedural:mug-0000", "--out", "o"],
+    "ClearanceOptions": ["eval.json"],
 }
 
 
@@ -139,3 +145,11 @@ def test_rollout_object_takes_a_path_or_a_procedural_name(tmp_path):
         resolve_source("procedural:cup-1")
     with pytest.raises(MeshError, match="procedural:<family>-<seed>"):
         resolve_source("mug-0000")  # a bare name is a (missing) path, as in --objects
+
+
+def test_the_benchmarks_refuse_the_old_scene_flag(capsys):
+    """``bench env --scene KEY=VALUE`` exits 2 naming ``--set scene.KEY=VALUE``."""
+    from graspxl_jax.bench import env
+
+    assert env.main(["--scene", "cone=elliptic"]) == 2
+    assert "--set scene.cone=elliptic" in capsys.readouterr().err

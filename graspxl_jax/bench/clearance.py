@@ -15,7 +15,6 @@ pose (any hand part, the palm alone), the deepest penetrations, and counts per o
 
 from __future__ import annotations
 
-import argparse
 import collections
 import json
 
@@ -28,6 +27,7 @@ from graspxl_jax.env.objectives import Objective
 from graspxl_jax.env.poses import open_pose, wrist_pose
 from graspxl_jax.env.worlds import world_scene
 from graspxl_jax.hands import import_hand
+from graspxl_jax.options import Options, frozen, option
 from graspxl_jax.scene.build import Scene, SceneConfig
 
 
@@ -53,19 +53,22 @@ def table_penetration(scene: Scene, objective: Objective, distance: float) -> tu
     return any_part, palm_depth
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.bench clearance", description=__doc__.split("\n\n")[0]
-    )
-    p.add_argument("eval_json", help="an evaluate --json output")
-    p.add_argument("--hand", default="mano")
-    p.add_argument(
-        "--start-distance",
-        type=float,
-        default=default_config("free").episode.start_distance,
+@frozen
+class ClearanceOptions(Options):
+    """``python -m graspxl_jax.bench clearance``'s options."""
+
+    PROG = "python -m graspxl_jax.bench clearance"
+    DESCRIPTION = __doc__.split("\n\n")[0]
+    eval_json: str = option(positional=True, help="an evaluate --json output")
+    hand: str = option("mano", help="hand name or module:ATTR")
+    start_distance: float = option(
+        default_factory=lambda: default_config("free").episode.start_distance,
         help="the env's episode.start_distance (m)",
     )
-    args = p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = ClearanceOptions.parse(argv)
     objectives = json.load(open(args.eval_json))["objectives"]
     hand = import_hand(args.hand)
     scene = world_scene(hand, SceneConfig(n_pieces=1))

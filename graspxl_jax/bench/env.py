@@ -5,7 +5,6 @@
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import fcntl
 import json
@@ -16,13 +15,15 @@ from collections.abc import Sequence
 import jax
 import jax.numpy as jnp
 
-from graspxl_jax.cli import add_backend_arguments, add_set_argument, fail
+from graspxl_jax.bench.options import SyntheticBatchOptions, TimingLockOption, refuse_scene
+from graspxl_jax.cli import BackendOptions, fail, set_option
 from graspxl_jax.config import apply_overrides, env_config, scene_config, train_config
 from graspxl_jax.env import build_worlds, default_config, world_scene
 from graspxl_jax.env.worlds import DEFAULT_BACKEND
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.hands import hand_spec
 from graspxl_jax.objects.synthetic import synthetic_assets
+from graspxl_jax.options import frozen, option
 from graspxl_jax.provenance import machine_record
 
 
@@ -50,22 +51,6 @@ def check_bench_overrides(
       GraspXLError: a bad override (SceneError: a scene value `SceneConfig` rejects).
     """
     scene_config(bench_config(hand, overrides, phase), n_pieces)
-
-
-def add_scene_refusal(p: argparse.ArgumentParser) -> None:
-    """Add the old ``--scene KEY=VALUE`` (hidden), which `refuse_scene` refuses."""
-    p.add_argument("--scene", nargs="+", default=[], help=argparse.SUPPRESS)
-
-
-def refuse_scene(args) -> None:
-    """Refuse the old ``--scene KEY=VALUE`` with its new spelling.
-
-    Raises:
-      GraspXLError: ``--scene`` was given.
-    """
-    if args.scene:
-        new = " ".join(f"scene.{item}" for item in args.scene)
-        raise GraspXLError(f"--scene is gone: the scene's settings are --set {new}")
 
 
 def bench_env(
@@ -252,28 +237,24 @@ def _breakdown(env, state, steps: int, repeats: int, lock: str | None = None) ->
     )
 
 
+@frozen
+class BenchEnvOptions(SyntheticBatchOptions, BackendOptions, TimingLockOption):
+    """``python -m graspxl_jax.bench env``'s options."""
+
+    PROG = "python -m graspxl_jax.bench env"
+    batch: tuple[int, ...] = option((16,), help="worlds per batch (one timing each)")
+    steps: int = option(20, help="control steps per timed rollout")
+    repeats: int = option(3, help="timed runs")
+    profile: bool = option(False, help="also time physics and collision alone")
+    json: bool = option(False, help="one JSON object per batch")
+    phase: str = option("fixed", choices=("fixed", "free"), help="env phase")
+    set: tuple[str, ...] = set_option(
+        "run config overrides, e.g. scene.max_contact_points=32 scene.cone=elliptic"
+    )
+
+
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m graspxl_jax.bench env", description=__doc__)
-    p.add_argument("--hand", default="mano")
-    p.add_argument("--objects", type=int, default=16)
-    p.add_argument("--batch", type=int, nargs="+", default=[16])
-    p.add_argument("--steps", type=int, default=20, help="control steps per timed rollout")
-    p.add_argument("--pieces", type=int, default=8)
-    p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--profile", action="store_true", help="also time physics and collision alone")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--phase", choices=("fixed", "free"), default="fixed", help="env phase")
-    add_backend_arguments(p)
-    add_set_argument(
-        p, help="run config overrides, e.g. scene.max_contact_points=32 scene.cone=elliptic"
-    )
-    add_scene_refusal(p)
-    p.add_argument(
-        "--timing-lock",
-        metavar="FILE",
-        help="time while holding a lock on FILE (parallel compiles, one timing at a time)",
-    )
-    args = p.parse_args(argv)
+    args = BenchEnvOptions.parse(argv)
     try:
         refuse_scene(args)
         check_bench_overrides(args.hand, args.set, args.pieces, args.phase)
@@ -281,18 +262,18 @@ def main(argv=None) -> int:
         return fail(e)
     for b in args.batch:
         row = run(
-            args.hand,
-            args.objects,
-            b,
-            args.steps,
-            args.pieces,
-            args.repeats,
-            args.profile,
-            args.timing_lock,
-            args.set,
-            args.backend,
-            args.threads,
-            args.phase,
+            hand=args.hand,
+            n_objects=args.objects,
+            batch=b,
+            steps=args.steps,
+            n_pieces=args.pieces,
+            repeats=args.repeats,
+            profile=args.profile,
+            timing_lock=args.timing_lock,
+            overrides=args.set,
+            backend=args.backend,
+            threads=args.threads,
+            phase=args.phase,
         )
         print(json.dumps(row) if args.json else row, flush=True)
     return 0

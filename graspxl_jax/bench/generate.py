@@ -16,7 +16,6 @@ objects through `run_prepare` on a private local Ray without cache.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -24,8 +23,10 @@ import statistics
 import sys
 import time
 
-from graspxl_jax.cli import add_backend_arguments, add_set_argument, enable_compile_cache, fail
+from graspxl_jax.bench.options import SyntheticBatchOptions, TimingLockOption, refuse_scene
+from graspxl_jax.cli import BackendOptions, enable_compile_cache, fail, set_option
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.options import frozen, option
 
 
 def rollout_bench(
@@ -143,43 +144,29 @@ def prepare_bench(n: int, jobs: int) -> dict:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.bench generate",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+@frozen
+class BenchGenerateOptions(SyntheticBatchOptions, BackendOptions, TimingLockOption):
+    """``python -m graspxl_jax.bench generate``'s options."""
+
+    PROG = "python -m graspxl_jax.bench generate"
+    RAW_DESCRIPTION = True
+    batch: tuple[int, ...] = option((1024,), help="worlds per batch")
+    pieces: int = option(4, help="piece slots (objects 1..P pieces)")
+    repeats: int = option(2, help="timed runs after the first")
+    steps: str = option("100,30,50", help="grasp,hold,lift control steps")
+    set: tuple[str, ...] = set_option(
+        "run config overrides, e.g. scene.max_contact_points=48 scene.iterations=2"
     )
-    p.add_argument("--hand", default="mano", help="hand name or module:ATTR")
-    p.add_argument("--batch", type=int, nargs="+", default=[1024], help="worlds per batch")
-    p.add_argument("--objects", type=int, default=16, help="synthetic objects in a batch")
-    p.add_argument("--pieces", type=int, default=4, help="piece slots (objects 1..P pieces)")
-    p.add_argument("--repeats", type=int, default=2, help="timed runs after the first")
-    p.add_argument("--steps", default="100,30,50", help="grasp,hold,lift control steps")
-    add_set_argument(
-        p, help="run config overrides, e.g. scene.max_contact_points=48 scene.iterations=2"
+    no_rollout: bool = option(False, help="only the preprocessing part")
+    prepare: int = option(
+        0, metavar="N", help="also time N procedural objects through Ray (0: skip)"
     )
-    p.add_argument("--scene", nargs="+", default=[], help=argparse.SUPPRESS)  # refused
-    p.add_argument("--no-rollout", action="store_true", help="only the preprocessing part")
-    p.add_argument(
-        "--prepare",
-        type=int,
-        default=0,
-        metavar="N",
-        help="also time N procedural objects through Ray (0: skip)",
-    )
-    p.add_argument("--jobs", type=int, default=os.cpu_count(), help="Ray CPUs for --prepare")
-    add_backend_arguments(p)
-    p.add_argument(
-        "--timing-lock",
-        metavar="FILE",
-        help="time while holding a lock on FILE (parallel compiles, one timing at a time)",
-    )
-    return p
+    jobs: int = option(default_factory=os.cpu_count, help="Ray CPUs for --prepare")
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark, print one JSON object; exit status 2 on bad arguments."""
-    args = build_parser().parse_args(argv)
+    args = BenchGenerateOptions.parse(argv)
     try:
         steps = tuple(int(x) for x in args.steps.split(","))
         if len(steps) != 3 or min(steps) < 0 or sum(steps) < 1:
@@ -190,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         return fail("--batch, --objects, --pieces and --repeats must be >= 1")
     import jax  # (mujoco-mjx's import notes are kept off stdout by ``import graspxl_jax``)
 
-    from graspxl_jax.bench.env import check_bench_overrides, refuse_scene
+    from graspxl_jax.bench.env import check_bench_overrides
 
     try:
         refuse_scene(args)

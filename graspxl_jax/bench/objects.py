@@ -9,7 +9,6 @@ URDFs and the Google Scanned Objects under ``../shared/objects``, writes the
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import os
 import pathlib
@@ -21,6 +20,7 @@ import time
 from graspxl_jax.objects import ObjectConfig, expand_sources, prepare, run_prepare
 from graspxl_jax.objects.decompose import coacd_params
 from graspxl_jax.objects.plot import plot_assets
+from graspxl_jax.options import Options, frozen, option
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]  # the checkout
 SHARED = ROOT.parent / "shared" / "objects"
@@ -104,14 +104,19 @@ def write_section(text: str, path: pathlib.Path) -> None:
     path.write_text(old.rstrip("\n") + "\n\n" + text)
 
 
+@frozen
+class BenchObjectsOptions(Options):
+    """``python -m graspxl_jax.bench objects``'s options."""
+
+    PROG = "python -m graspxl_jax.bench objects"
+    DESCRIPTION = __doc__.splitlines()[0]
+    limit: int | None = option(None, help="objects per dataset")
+    jobs: int = option(default_factory=lambda: os.cpu_count() or 1, help="processes")
+    no_figure: bool = option(False, help="no figure of the decompositions")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.bench objects", description=__doc__.splitlines()[0]
-    )
-    parser.add_argument("--limit", type=int, default=None, help="objects per dataset")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--no-figure", action="store_true")
-    args = parser.parse_args(argv)
+    args = BenchObjectsOptions.parse(argv)
     load_start = os.getloadavg()[0]
     rows = {}
     for name, folder in DATASETS.items():

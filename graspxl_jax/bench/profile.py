@@ -15,7 +15,6 @@ of the step a kernel belongs to.
 
 from __future__ import annotations
 
-import argparse
 import collections
 import gzip
 import json
@@ -26,16 +25,11 @@ import time
 
 import jax
 
-from graspxl_jax.bench.env import (
-    add_scene_refusal,
-    bench_env,
-    check_bench_overrides,
-    exclusive,
-    random_rollout,
-    refuse_scene,
-)
-from graspxl_jax.cli import add_set_argument, fail
+from graspxl_jax.bench.env import bench_env, check_bench_overrides, exclusive, random_rollout
+from graspxl_jax.bench.options import SyntheticBatchOptions, TimingLockOption, refuse_scene
+from graspxl_jax.cli import fail, set_option
 from graspxl_jax.errors import GraspXLError
+from graspxl_jax.options import frozen, option
 
 
 def kernel_table(trace_dir: pathlib.Path) -> tuple[list[tuple[str, float, int]], float]:
@@ -88,22 +82,24 @@ def fusion_hlo(hlo: str, kernel: str, lines: int = 12) -> str:
     return "\n".join(out)
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m graspxl_jax.bench profile", description=__doc__.splitlines()[0]
+@frozen
+class BenchProfileOptions(SyntheticBatchOptions, TimingLockOption):
+    """``python -m graspxl_jax.bench profile``'s options."""
+
+    PROG = "python -m graspxl_jax.bench profile"
+    DESCRIPTION = __doc__.splitlines()[0]
+    batch: int = option(8192, help="worlds")
+    steps: int = option(5, help="control steps traced")
+    top: int = option(40, help="kernels listed")
+    out: str | None = option(
+        None, help="keep the trace in this directory (default: a temporary one)"
     )
-    p.add_argument("--hand", default="mano")
-    p.add_argument("--objects", type=int, default=16)
-    p.add_argument("--batch", type=int, default=8192)
-    p.add_argument("--steps", type=int, default=5)
-    p.add_argument("--pieces", type=int, default=8)
-    p.add_argument("--top", type=int, default=40)
-    p.add_argument("--out", help="keep the trace in this directory (default: a temporary one)")
-    add_set_argument(p, help="run config overrides, e.g. scene.iterations=2")
-    add_scene_refusal(p)
-    p.add_argument("--hlo", type=int, default=0, metavar="N", help="print N kernels' fused HLO")
-    p.add_argument("--timing-lock", metavar="FILE", help="trace while holding a lock on FILE")
-    args = p.parse_args(argv)
+    set: tuple[str, ...] = set_option("run config overrides, e.g. scene.iterations=2")
+    hlo: int = option(0, metavar="N", help="print N kernels' fused HLO")
+
+
+def main(argv=None) -> int:
+    args = BenchProfileOptions.parse(argv)
     try:
         refuse_scene(args)
         check_bench_overrides(args.hand, args.set, args.pieces)

@@ -20,8 +20,9 @@ from graspxl_jax.objects.asset import ASSET_VERSION, ObjectAsset
 from graspxl_jax.objects.config import ObjectConfig
 from graspxl_jax.objects.load import LabelledMesh
 
-PIPELINE_VERSION = 1
-"""Bump when a change to the pipeline changes its output for the same inputs."""
+PIPELINE_VERSION = 2
+"""Bump when a change to the pipeline changes its output for the same inputs (2: the shell mass
+rule and the masses a source or the user gives, issue 45)."""
 
 
 def default_cache_dir() -> pathlib.Path:

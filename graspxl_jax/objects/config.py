@@ -5,6 +5,15 @@ from __future__ import annotations
 import dataclasses
 import json
 
+MASS_RULES = ("shell", "paper")
+"""How `prepare` gives an object its mass (``ObjectConfig.mass_rule``; docs/objects.md, Physics)."""
+
+SHELL_DENSITY = 1000.0
+"""kg/m^3, the wall material of the ``shell`` rule when ``ObjectConfig.density`` is None."""
+
+PAPER_DENSITY = 980.0
+"""kg/m^3, the one solid density of the paper's protocol (``mass_rule="paper"``)."""
+
 SCALE_CLASSES = {"small": (0.03, 0.05), "medium": (0.05, 0.07), "large": (0.07, 0.09)}
 """Objaverse rule of the paper: target minimum bounding-box dimension (m) per size class."""
 
@@ -17,7 +26,17 @@ class ObjectConfig:
       max_pieces: P, most convex pieces per object.
       max_hull_vertices: V, most vertices per piece hull.
       n_points: N, surface samples (with normals and graspable labels).
-      density: kg/m^3 (the paper uses one fixed density without giving it; we use water's).
+      mass_rule: ``"shell"`` (default): the object's own solid, hollowed to a wall of
+        ``wall_thickness`` where it is thicker, or for an open surface a wall of that thickness
+        behind each face, at ``density``; ``"paper"``: the paper's protocol, its solid (the
+        convex hull of an open mesh) at one density, 980 kg/m^3 unless ``density`` is given.
+      density: kg/m^3 the user gives, or None for the rule's (``shell``: 1000, ``paper``: 980).
+        A given density wins over a mass the source states.
+      wall_thickness: m, the wall of the ``shell`` rule (4 mm: fitted on the YCB masses).
+      mass: kg the user gives, or None. It wins over everything; the rule's mass distribution
+        (centre of mass, inertia) is scaled to it. One value for every object of a run.
+      source_mass: use the mass a source states (a URDF's ``<inertial><mass>``, summed over its
+        links) when neither ``mass`` nor ``density`` is given.
       friction: sliding friction coefficient (3.0 on all contacts in the original code).
       scale: ``"keep"``, a factor such as ``"0.001"``, ``"objaverse"`` (size class drawn per
         object) or ``"objaverse:small"`` / ``":medium"`` / ``":large"``.
@@ -41,7 +60,11 @@ class ObjectConfig:
     max_pieces: int = 8
     max_hull_vertices: int = 32
     n_points: int = 200
-    density: float = 1000.0
+    mass_rule: str = "shell"
+    density: float | None = None
+    wall_thickness: float = 0.004
+    mass: float | None = None
+    source_mass: bool = True
     friction: float = 3.0
     scale: str = "keep"
     apply_filter: bool = True
@@ -66,14 +89,26 @@ class ObjectConfig:
             raise ValueError(f"max_hull_vertices must be >= 4, got {self.max_hull_vertices}")
         if self.n_points < 1:
             raise ValueError(f"n_points must be >= 1, got {self.n_points}")
-        if not self.density > 0 or not self.friction >= 0:
-            raise ValueError(
-                f"need density > 0 and friction >= 0, got {self.density}, {self.friction}"
-            )
+        if not self.friction >= 0:
+            raise ValueError(f"need friction >= 0, got {self.friction}")
+        for name in ("density", "mass"):
+            value = getattr(self, name)
+            if value is not None and not (0 < value < float("inf")):
+                raise ValueError(f"{name} must be a positive number or None, got {value!r}")
+        if not 0 < self.wall_thickness < float("inf"):
+            raise ValueError(f"wall_thickness must be > 0 (m), got {self.wall_thickness!r}")
+        if self.mass_rule not in MASS_RULES:
+            raise ValueError(f"mass_rule must be one of {MASS_RULES}, got {self.mass_rule!r}")
         if self.coacd_preprocess not in ("auto", "on", "off"):
             raise ValueError(f"coacd_preprocess must be auto|on|off, got {self.coacd_preprocess!r}")
         object.__setattr__(self, "min_width_range", tuple(float(x) for x in self.min_width_range))
         parse_scale(self.scale)
+
+    def material_density(self) -> float:
+        """kg/m^3: ``density``, else the rule's (`SHELL_DENSITY` or `PAPER_DENSITY`)."""
+        if self.density is not None:
+            return float(self.density)
+        return SHELL_DENSITY if self.mass_rule == "shell" else PAPER_DENSITY
 
     def to_dict(self) -> dict:
         """JSON-able dict of all fields (tuples become lists)."""

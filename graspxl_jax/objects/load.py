@@ -33,6 +33,8 @@ class LabelledMesh:
       name: human name (file stem, or procedural family and seed).
       digest: sha256 hex of the bytes that defined the mesh.
       face_label: ``(m,)`` bool graspable label per face, or None (not given).
+      mass: kg the source states (a URDF's ``<inertial><mass>``, summed over its links), or
+        None.
     """
 
     vertices: np.ndarray
@@ -42,6 +44,7 @@ class LabelledMesh:
     name: str
     digest: str
     face_label: np.ndarray | None = None
+    mass: float | None = None
 
     @property
     def extents(self) -> np.ndarray:
@@ -285,7 +288,27 @@ def _load_urdf(path: pathlib.Path) -> LabelledMesh:
             parts[link_name if len(geoms) == 1 else f"{link_name}_{k}"] = mesh
     if not parts:
         raise ObjectError("empty_mesh", f"{path}: no mesh or primitive geometry in any link")
-    return from_parts(parts, path.stem, _digest(files))
+    mesh = from_parts(parts, path.stem, _digest(files))
+    return dataclasses.replace(mesh, mass=_urdf_mass(path, links.values()))
+
+
+def _urdf_mass(path: pathlib.Path, links) -> float | None:
+    """The sum of the links' ``<inertial><mass value>`` (kg), or None when no link has one or
+    the sum is not positive. (The ``<inertia>`` is not read: the object's inertia is the mass
+    rule's, scaled to this mass.)"""
+    masses = []
+    for link in links:
+        elem = link.find("inertial/mass")
+        if elem is None:
+            continue
+        try:
+            masses.append(float(elem.get("value", "")))
+        except ValueError:
+            raise ObjectError(
+                "unreadable", f"{path}: link {link.get('name')!r} has a mass that is no number"
+            ) from None
+    total = sum(masses)
+    return total if masses and 0 < total < float("inf") else None
 
 
 def urdf_mesh_file(urdf: pathlib.Path, filename: str) -> pathlib.Path | None:

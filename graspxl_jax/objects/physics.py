@@ -20,9 +20,12 @@ class MassProperties:
       com: ``(3,)`` centre of mass in the mesh frame.
       inertia: ``(3,)`` principal moments (kg m^2) about ``com``.
       inertia_quat: ``(4,)`` w,x,y,z rotation from the mesh frame to the principal axes.
-      volume: m^3.
-      method: which solid gave them: ``mesh``, ``union_of_parts``, ``union_of_pieces`` or
-        ``convex_hull``.
+      volume: m^3 of the solid they come from (not of the material, which is mass / density).
+      method: which solid gave them: ``mesh``, ``union_of_parts``, ``union_of_pieces``,
+        ``convex_hull`` or (`shell_mass_properties`) ``surface``, the signed volume of a
+        nearly closed surface.
+      model: how the material fills it: ``solid``, ``hollow`` (a wall inside the solid) or
+        ``sheet`` (a wall behind each face of an open surface).
     """
 
     mass: float
@@ -31,6 +34,18 @@ class MassProperties:
     inertia_quat: np.ndarray
     volume: float
     method: str
+    model: str = "solid"
+
+    def scaled_to(self, mass: float) -> MassProperties:
+        """The same distribution with another total mass (inertia scales with it)."""
+        k = mass / self.mass
+        return dataclasses.replace(self, mass=float(mass), inertia=self.inertia * k)
+
+
+NEARLY_CLOSED = 1e-3
+"""A surface whose vector area (the sum of its faces' outward area vectors, zero for a closed
+surface) is below this share of its area encloses a volume: its signed volume (scans that one
+non-manifold edge keeps from closing)."""
 
 
 def reference_solid(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, str]:
@@ -162,6 +177,79 @@ def mass_properties(solid: trimesh.Trimesh, density: float, method: str) -> Mass
         inertia_quat=quat,
         volume=volume,
         method=method,
+    )
+
+
+def shell_mass_properties(
+    surface: trimesh.Trimesh,
+    solid: trimesh.Trimesh,
+    method: str,
+    density: float,
+    wall: float,
+) -> MassProperties:
+    """The ``shell`` rule: material of ``density`` in a wall of thickness ``wall``.
+
+    - A closed object (``method`` is not ``convex_hull``: ``solid`` is its own) is solid where
+      it is thin, hollow where it is thick: when its area times ``wall`` is less than its volume
+      V, it is the solid less a copy of itself scaled about the centre of mass by
+      ``s = (1 - area * wall / V) ** (1/3)``, so that its mass is ``density * area * wall``
+      (mass x (1 - s^3), inertia x (1 - s^5); exact for a sphere).
+    - A surface that cannot be closed but has (almost) no vector area (`NEARLY_CLOSED`) is
+      closed up to a defect: the same, with its signed volume (method ``surface``).
+    - Any other surface is an open sheet: a wall of thickness ``wall`` behind each face, at most
+      its convex hull's volume (``solid``), its mass spread over the surface.
+
+    Args:
+      surface: the outward-wound surface (holes closed where they could be), metres.
+      solid: the reference solid (`reference_solid`).
+      method: how ``solid`` was found.
+      density: kg/m^3 of the wall material.
+      wall: m.
+    """
+    if method == "convex_hull" and _nearly_closed(surface, solid):
+        solid, method = surface, "surface"
+    if method == "convex_hull":
+        mass = density * min(surface.area * wall, solid.volume)
+        return _sheet(surface, mass, float(solid.volume), method)
+    props = mass_properties(solid, density, method)
+    material = solid.area * wall
+    if material >= props.volume:
+        return props
+    s = (1.0 - material / props.volume) ** (1.0 / 3.0)
+    return dataclasses.replace(
+        props, mass=density * material, inertia=props.inertia * (1.0 - s**5), model="hollow"
+    )
+
+
+def _nearly_closed(surface: trimesh.Trimesh, hull: trimesh.Trimesh) -> bool:
+    vector_area = np.linalg.norm((surface.face_normals * surface.area_faces[:, None]).sum(axis=0))
+    return vector_area <= NEARLY_CLOSED * surface.area and 0 < surface.volume <= hull.volume
+
+
+def _sheet(surface: trimesh.Trimesh, mass: float, volume: float, method: str):
+    """`MassProperties` of ``mass`` kg spread evenly over the triangles."""
+    tri = np.asarray(surface.triangles, np.float64)  # (m, 3, 3)
+    area = np.asarray(surface.area_faces, np.float64)
+    com = (area[:, None] * tri.mean(axis=1)).sum(axis=0) / area.sum()
+    tri = tri - com
+    corners = np.einsum("mki,mkj->mij", tri, tri)
+    total = tri.sum(axis=1)
+    second = np.einsum("m,mij->ij", area, corners + np.einsum("mi,mj->mij", total, total)) / 12
+    second *= mass / area.sum()  # the second moment about the centre of mass
+    tensor = np.trace(second) * np.eye(3) - second
+    moments, axes = np.linalg.eigh(tensor)
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.flatten())
+    return MassProperties(
+        mass=mass,
+        com=com,
+        inertia=np.maximum(moments, 0.0),
+        inertia_quat=quat,
+        volume=volume,
+        method=method,
+        model="sheet",
     )
 
 

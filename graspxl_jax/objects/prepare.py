@@ -192,6 +192,49 @@ def scaled(mesh: LabelledMesh, config: ObjectConfig) -> tuple:
     return factor, size_class, extents, surface, closed, reference, reference_method
 
 
+def mass_properties(
+    config: ObjectConfig,
+    mesh: LabelledMesh,
+    surface: trimesh.Trimesh,
+    reference: trimesh.Trimesh,
+    reference_method: str,
+    factor: float = 1.0,
+) -> tuple[physics.MassProperties, str]:
+    """The object's mass properties by ``config.mass_rule``, and where its mass came from.
+
+    What the user gives wins over what the source states: ``config.mass`` (the rule's
+    distribution scaled to it), else the rule at ``config.density``, else the source's mass
+    (``mesh.mass``, a URDF's ``<inertial>``, when ``config.source_mass``; times ``factor**3``
+    when the pipeline scaled the source, so that its density stays), else the rule at its own
+    density.
+
+    Args:
+      config: the pipeline's parameters.
+      mesh: the cleaned source mesh (for its stated ``mass``).
+      surface: the scaled, outward-wound surface, its holes closed where they could be.
+      reference, reference_method: `physics.reference_solid` of ``surface``.
+      factor: the scale the pipeline applied to the source (`scale_factor`).
+
+    Returns:
+      ``(props, mass_from)``, mass_from ``"mass"`` (``config.mass``), ``"density"``
+      (``config.density``), ``"source"`` or ``"rule"``.
+    """
+    density = config.material_density()
+    if config.mass_rule == "paper":
+        props = physics.mass_properties(reference, density, reference_method)
+    else:
+        props = physics.shell_mass_properties(
+            surface, reference, reference_method, density, config.wall_thickness
+        )
+    if config.mass is not None:
+        return props.scaled_to(config.mass), "mass"
+    if config.density is not None:
+        return props, "density"
+    if config.source_mass and mesh.mass is not None:
+        return props.scaled_to(mesh.mass * factor**3), "source"
+    return props, "rule"
+
+
 def _no_stage(name: str) -> None:
     pass
 
@@ -243,7 +286,9 @@ def _prepare(source, config, graspable, labels, cache_dir, use_cache, stage=_no_
     else:
         pieces, piece_part = decompose(closed[0].vertices, closed[0].faces, coacd_config, closed[1])
     stage("physics")
-    props = physics.mass_properties(reference, config.density, reference_method)
+    props, mass_from = mass_properties(
+        config, mesh, closed[0] if closed else surface, reference, reference_method
+    )
     fid = physics.fidelity(physics.union_of_pieces(pieces), reference)
     dense_points, _, dense_labels = labelled_samples(
         max(2000, 10 * config.n_points), config.seed + 1
@@ -272,7 +317,10 @@ def _prepare(source, config, graspable, labels, cache_dir, use_cache, stage=_no_
             com_in_source=(com / factor).tolist(),
             part_names=list(mesh.part_names),
             volume_m3=props.volume,
+            mass_rule=config.mass_rule,
             mass_method=props.method,
+            mass_model=props.model,
+            mass_from=mass_from,
             holes_closed=bool(closed) and len(closed[0].faces) > len(surface.faces),
             fidelity=None if math.isnan(fid) else round(float(fid), 6),
             piece_part=[mesh.part_names[i] for i in piece_part],

@@ -287,7 +287,7 @@ def _prepare(source, config, graspable, labels, cache_dir, use_cache, stage=_no_
         pieces, piece_part = decompose(closed[0].vertices, closed[0].faces, coacd_config, closed[1])
     stage("physics")
     props, mass_from = mass_properties(
-        config, mesh, closed[0] if closed else surface, reference, reference_method
+        config, mesh, closed[0] if closed else surface, reference, reference_method, factor
     )
     fid = physics.fidelity(physics.union_of_pieces(pieces), reference)
     dense_points, _, dense_labels = labelled_samples(

@@ -22,6 +22,7 @@ from graspxl_jax.objects.cli import main
 pytestmark = pytest.mark.xdist_group("objects")
 
 BOX = (0.04, 0.05, 0.06)
+SOLID = ObjectConfig(mass_rule="paper", density=1000.0)  # mass = 1000 x the solid's volume
 BAD = {  # file name -> expected failure code
     "empty.obj": "empty_file",
     "garbage.ply": "unreadable",
@@ -76,7 +77,7 @@ def coacd_calls(monkeypatch):
 
 @pytest.fixture(scope="session")
 def ell_asset(inputs, tmp_path_factory):
-    return prepare(inputs / "ell.obj", cache_dir=tmp_path_factory.mktemp("cache"))
+    return prepare(inputs / "ell.obj", SOLID, cache_dir=tmp_path_factory.mktemp("cache"))
 
 
 def test_cache_hit_skips_coacd(inputs, tmp_path, coacd_calls, monkeypatch):
@@ -95,16 +96,16 @@ def test_cache_hit_skips_coacd(inputs, tmp_path, coacd_calls, monkeypatch):
 
 
 def test_box_and_cylinder_mass_through_prepare(inputs, tmp_path):
-    box = prepare(inputs / "box.stl", cache_dir=tmp_path)
+    box = prepare(inputs / "box.stl", SOLID, cache_dir=tmp_path)
     assert box.mass == pytest.approx(1000 * np.prod(BOX), rel=0.02)
-    cyl = prepare(inputs / "cyl.ply", cache_dir=tmp_path)
+    cyl = prepare(inputs / "cyl.ply", SOLID, cache_dir=tmp_path)
     assert cyl.mass == pytest.approx(1000 * np.pi * 0.02**2 * 0.08, rel=0.02)
     np.testing.assert_allclose(np.sort(box.extents), np.sort(BOX), rtol=1e-5)
 
 
 @pytest.mark.parametrize("scale", ["0.5", "objaverse:large", "objaverse"])
 def test_scale_policies_through_prepare(inputs, tmp_path, scale):
-    a = prepare(inputs / "box.stl", ObjectConfig(scale=scale), cache_dir=tmp_path)
+    a = prepare(inputs / "box.stl", SOLID.replace(scale=scale), cache_dir=tmp_path)
     if scale == "0.5":
         np.testing.assert_allclose(np.sort(a.extents), np.sort(BOX) / 2, rtol=1e-5)
     else:

@@ -186,12 +186,13 @@ def shell_mass_properties(
     method: str,
     density: float,
     wall: float,
+    area: float | None = None,
 ) -> MassProperties:
     """The ``shell`` rule: material of ``density`` in a wall of thickness ``wall``.
 
     - A closed object (``method`` is not ``convex_hull``: ``solid`` is its own) is solid where
-      it is thin, hollow where it is thick: when its area times ``wall`` is less than its volume
-      V, it is the solid less a copy of itself scaled about the centre of mass by
+      it is thin, hollow where it is thick: when its ``area`` times ``wall`` is less than its
+      volume V, it is the solid less a copy of itself scaled about the centre of mass by
       ``s = (1 - area * wall / V) ** (1/3)``, so that its mass is ``density * area * wall``
       (mass x (1 - s^3), inertia x (1 - s^5); exact for a sphere).
     - A surface that cannot be closed but has (almost) no vector area (`NEARLY_CLOSED`) is
@@ -205,14 +206,19 @@ def shell_mass_properties(
       method: how ``solid`` was found.
       density: kg/m^3 of the wall material.
       wall: m.
+      area: m^2 of the object's own faces, which bear the wall, or None for the surface's.
+        `prepare` gives the smaller of the source's surface (without the faces that closed its
+        holes: the rim of an open bowl is not closed by material) and the solid's (without
+        faces of one part inside another).
     """
+    area = float(surface.area if area is None else area)
     if method == "convex_hull" and _nearly_closed(surface, solid):
         solid, method = surface, "surface"
     if method == "convex_hull":
-        mass = density * min(surface.area * wall, solid.volume)
+        mass = density * min(area * wall, solid.volume)
         return _sheet(surface, mass, float(solid.volume), method)
     props = mass_properties(solid, density, method)
-    material = solid.area * wall
+    material = area * wall
     if material >= props.volume:
         return props
     s = (1.0 - material / props.volume) ** (1.0 / 3.0)

@@ -196,6 +196,7 @@ def mass_properties(
     config: ObjectConfig,
     mesh: LabelledMesh,
     surface: trimesh.Trimesh,
+    closed: tuple | None,
     reference: trimesh.Trimesh,
     reference_method: str,
     factor: float = 1.0,
@@ -211,8 +212,7 @@ def mass_properties(
     Args:
       config: the pipeline's parameters.
       mesh: the cleaned source mesh (for its stated ``mass``).
-      surface: the scaled, outward-wound surface, its holes closed where they could be.
-      reference, reference_method: `physics.reference_solid` of ``surface``.
+      surface, closed, reference, reference_method: as `scaled` returns them.
       factor: the scale the pipeline applied to the source (`scale_factor`).
 
     Returns:
@@ -223,8 +223,14 @@ def mass_properties(
     if config.mass_rule == "paper":
         props = physics.mass_properties(reference, density, reference_method)
     else:
+        area = min(surface.area, reference.area)
         props = physics.shell_mass_properties(
-            surface, reference, reference_method, density, config.wall_thickness
+            closed[0] if closed else surface,
+            reference,
+            reference_method,
+            density,
+            config.wall_thickness,
+            area if reference_method != "convex_hull" else surface.area,
         )
     if config.mass is not None:
         return props.scaled_to(config.mass), "mass"
@@ -287,7 +293,7 @@ def _prepare(source, config, graspable, labels, cache_dir, use_cache, stage=_no_
         pieces, piece_part = decompose(closed[0].vertices, closed[0].faces, coacd_config, closed[1])
     stage("physics")
     props, mass_from = mass_properties(
-        config, mesh, closed[0] if closed else surface, reference, reference_method, factor
+        config, mesh, surface, closed, reference, reference_method, factor
     )
     fid = physics.fidelity(physics.union_of_pieces(pieces), reference)
     dense_points, _, dense_labels = labelled_samples(

@@ -111,12 +111,13 @@ def rollout_bench(
 
 def prepare_bench(n: int, jobs: int) -> dict:
     """Objects/min of `run_prepare` on a private local Ray (no cache) over ``n`` procedural
-    objects (families in turn)."""
+    objects (the paper's six families in turn)."""
     import tempfile
 
-    from graspxl_jax.objects import FAMILIES, ObjectConfig, run_prepare
+    from graspxl_jax.objects import ObjectConfig, run_prepare
+    from graspxl_jax.objects.procedural import PAPER_FAMILIES
 
-    families = list(FAMILIES)
+    families = list(PAPER_FAMILIES)  # the benchmark's objects since its first figures
     sources = [
         f"procedural:{families[i % len(families)]}-{i // len(families):04d}" for i in range(n)
     ]

@@ -8,7 +8,7 @@ Units are metres; z is up.
 from __future__ import annotations
 
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import trimesh
@@ -157,6 +157,219 @@ def _hammer(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
     return {"head": [head], "handle": [handle]}
 
 
+# --- The families of issue 45 (what users bring) ---------------------------------------------
+
+
+def _hull(points) -> trimesh.Trimesh:
+    mesh = trimesh.convex.convex_hull(np.asarray(points, np.float64))
+    mesh.fix_normals()
+    return mesh
+
+
+def _ellipse(centre, semi, n: int = 24) -> np.ndarray:
+    """``(n, 2)`` points of an axis-aligned ellipse in the xy-plane."""
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.c_[centre[0] + semi[0] * np.cos(t), centre[1] + semi[1] * np.sin(t)]
+
+
+def _half_ellipsoid(centre, semi, n: int = 16) -> np.ndarray:
+    """Points of the upper half (z >= centre z) of an axis-aligned ellipsoid."""
+    theta, phi = np.meshgrid(
+        np.linspace(0, 0.5 * np.pi, n // 2 + 1), np.linspace(0, 2 * np.pi, n, endpoint=False)
+    )
+    unit = np.c_[
+        (np.cos(theta) * np.cos(phi)).ravel(),
+        (np.cos(theta) * np.sin(phi)).ravel(),
+        np.sin(theta).ravel(),
+    ]
+    return np.asarray(centre, float) + unit * np.asarray(semi, float)
+
+
+BOX_KINDS = {
+    "cube": ((0.04, 0.095), (0.04, 0.095), (0.04, 0.095)),
+    "cereal": ((0.18, 0.28), (0.05, 0.08), (0.24, 0.29)),
+    "carton": ((0.07, 0.095), (0.07, 0.095), (0.18, 0.25)),
+    "flat": ((0.12, 0.25), (0.08, 0.18), (0.012, 0.04)),
+    "stick": ((0.12, 0.25), (0.025, 0.05), (0.025, 0.05)),
+    "brick": ((0.1, 0.2), (0.05, 0.095), (0.04, 0.095)),
+}
+"""Box kinds: ``(x, y, z)`` size ranges (m); z is up, so cereal boxes and cartons stand."""
+
+
+def _box_family(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    kind = list(BOX_KINDS)[rng.integers(len(BOX_KINDS))]
+    size = np.array([rng.uniform(lo, hi) for lo, hi in BOX_KINDS[kind]])
+    if kind == "cube":  # nearly equal sides
+        size = size[0] * rng.uniform(0.9, 1.0, 3)
+    # A lid: the top 10-20 % of the box, a separate part (a flap or a cap).
+    lid = rng.uniform(0.1, 0.2) * size[2]
+    return {
+        "body": [_box((-size[0] / 2, -size[1] / 2, 0), (size[0] / 2, size[1] / 2, size[2] - lid))],
+        "lid": [_box((-size[0] / 2, -size[1] / 2, size[2] - lid), size * [0.5, 0.5, 1])],
+    }
+
+
+CAN_KINDS = {
+    "tuna": ((0.04, 0.049), (0.035, 0.05)),
+    "soda": ((0.031, 0.034), (0.11, 0.16)),
+    "food": ((0.036, 0.049), (0.09, 0.14)),
+    "tall": ((0.026, 0.033), (0.15, 0.2)),
+    "paint": ((0.042, 0.049), (0.1, 0.15)),
+}
+"""Can kinds: ``(radius, height)`` ranges (m) of the body."""
+
+
+def _can(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    kind = list(CAN_KINDS)[rng.integers(len(CAN_KINDS))]
+    (r_lo, r_hi), (h_lo, h_hi) = CAN_KINDS[kind]
+    r, h = rng.uniform(r_lo, r_hi), rng.uniform(h_lo, h_hi)
+    rim = rng.uniform(0.003, 0.005)  # the lid's raised rim, slightly inside the body
+    return {
+        "body": [_cylinder(r, 0.0, h, sections=40)],
+        "lid": [_cylinder(r * rng.uniform(0.92, 0.97), h - 1e-3, h + rim, sections=40)],
+    }
+
+
+def _bowl(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    rim_r, depth = rng.uniform(0.06, 0.13), rng.uniform(0.04, 0.085)
+    wall, bottom = rng.uniform(0.003, 0.006), rng.uniform(0.004, 0.008)
+    foot_r, foot_h = rim_r * rng.uniform(0.35, 0.55), rng.uniform(0.004, 0.01)
+    # The outer wall rises from the foot ring to the rim; the inner wall follows it ``wall``
+    # inside (horizontally) from ``bottom`` above the floor: a cavity with walls of real
+    # thickness, closed along the rim.
+    s = np.linspace(0, 1, 14)
+    spread = (rim_r - foot_r) * np.sqrt(1 - (1 - s) ** 2)
+    outer = np.c_[foot_r + spread, foot_h + (depth - foot_h) * s]
+    inner = np.c_[foot_r - wall + spread, foot_h + bottom + (depth - foot_h - bottom) * s]
+    z0 = foot_h
+    bowl = _revolve(
+        [(0, z0), *map(tuple, outer), *map(tuple, inner[::-1]), (0, z0 + bottom)], sections=48
+    )
+    return {"bowl": [bowl], "base": [_cylinder(foot_r, 0.0, z0 + 1e-3, sections=48)]}
+
+
+def _flat_tool(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    """A tool lying on the table along x: a spatula, a screwdriver or an open-end wrench."""
+    kind = ("spatula", "screwdriver", "wrench")[rng.integers(3)]
+    if kind == "spatula":
+        h_len, h_wid, h_thk = (
+            rng.uniform(0.12, 0.18),
+            rng.uniform(0.02, 0.028),
+            rng.uniform(0.011, 0.018),
+        )
+        b_len, b_wid, b_thk = (
+            rng.uniform(0.07, 0.11),
+            rng.uniform(0.06, 0.09),
+            rng.uniform(0.002, 0.003),
+        )
+        handle = _box((0, -h_wid / 2, 0), (h_len, h_wid / 2, h_thk))
+        # The blade: a plate tapering to the handle, overlapping it by 1 cm.
+        outline = np.array(
+            [
+                (h_len - 0.01, -h_wid / 3),
+                (h_len + b_len, -b_wid / 2),
+                (h_len + b_len, b_wid / 2),
+                (h_len - 0.01, h_wid / 3),
+            ]
+        )
+        head = _hull(np.r_[np.c_[outline, np.zeros(4)], np.c_[outline, np.full(4, b_thk)]])
+    elif kind == "screwdriver":
+        h_len, h_r = rng.uniform(0.09, 0.13), rng.uniform(0.012, 0.018)
+        s_len, s_r = rng.uniform(0.08, 0.15), rng.uniform(0.003, 0.004)
+        turn = trimesh.transformations.rotation_matrix(np.pi / 2, (0, 1, 0))
+        handle = trimesh.creation.cylinder(h_r, h_len, sections=24, transform=turn)
+        handle.apply_translation((h_len / 2, 0, h_r))
+        head = trimesh.creation.cylinder(s_r, s_len + 0.01, sections=16, transform=turn)
+        head.apply_translation((h_len + s_len / 2 - 0.005, 0, h_r))
+    else:
+        length, wid, thk = (
+            rng.uniform(0.15, 0.25),
+            rng.uniform(0.018, 0.026),
+            rng.uniform(0.011, 0.015),
+        )
+        jaw, head_w = rng.uniform(0.012, 0.022), rng.uniform(0.04, 0.055)
+        prong = 0.5 * (head_w - jaw)
+        handle = _box((0, -wid / 2, 0), (length, wid / 2, thk))
+        # An open-end head: a block and two prongs around the jaw.
+        x0, x1 = length - 0.005, length + rng.uniform(0.012, 0.018)
+        x2 = x1 + rng.uniform(0.018, 0.028)
+        head = trimesh.util.concatenate(
+            [
+                _box((x0, -head_w / 2, 0), (x1, head_w / 2, thk)),
+                _box((x1 - 1e-3, -head_w / 2, 0), (x2, -head_w / 2 + prong, thk)),
+                _box((x1 - 1e-3, head_w / 2 - prong, 0), (x2, head_w / 2, thk)),
+            ]
+        )
+    return {"handle": [handle], "head": [head]}
+
+
+def _shoe(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    """A closed shoe: a sole under an upper hulled from a heel-and-ankle and a toe ellipsoid.
+
+    Narrower (8.5-9.6 cm) than the size filter's 10 cm smallest extent, which the scanned GSO
+    shoes (10.3-11 cm) exceed.
+    """
+    length, width = rng.uniform(0.25, 0.29), rng.uniform(0.085, 0.096)
+    height = rng.uniform(0.08, 0.12)
+    heel_sole, toe_sole = rng.uniform(0.02, 0.035), rng.uniform(0.012, 0.02)
+    # The footprint: a narrow heel and a wide forefoot, hulled.
+    foot = np.r_[
+        _ellipse((0.16 * length, 0), (0.16 * length, rng.uniform(0.3, 0.36) * width)),
+        _ellipse((0.68 * length, 0), (0.32 * length, 0.5 * width)),
+    ]
+    # The sole's top slopes from the heel down to the toe.
+    top = heel_sole + (toe_sole - heel_sole) * foot[:, 0] / length
+    sole = _hull(np.r_[np.c_[foot, np.zeros(len(foot))], np.c_[foot, top]])
+    toe_h = rng.uniform(0.045, 0.06)
+    upper_width = rng.uniform(0.84, 0.92) * width
+    ankle = _half_ellipsoid(
+        (0.24 * length, 0, heel_sole - 0.005),
+        (0.2 * length, 0.5 * upper_width * 0.9, height - heel_sole + 0.005),
+    )
+    toe = _half_ellipsoid(
+        (0.68 * length, 0, toe_sole - 0.005),
+        (0.29 * length, 0.5 * upper_width, toe_h - toe_sole + 0.005),
+    )
+    return {"sole": [sole], "upper": [_hull(np.r_[ankle, toe])]}
+
+
+def _large(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    """Large objects up to the size filter's limits: a tall jug or a long-handled pan."""
+    if rng.integers(2) == 0:  # jug: up to 9.8 cm across, 29.5 cm tall
+        r, h = rng.uniform(0.04, 0.049), rng.uniform(0.22, 0.295)
+        wall, bottom = rng.uniform(0.003, 0.005), rng.uniform(0.005, 0.008)
+        body = _revolve([(0, 0), (r, 0), (r, h), (r - wall, h), (r - wall, bottom), (0, bottom)])
+        tube = rng.uniform(0.007, 0.01)
+        arc = rng.uniform(0.06, 0.09)
+        handle = _arc_tube(
+            (r - 0.5 * tube, 0, 0.55 * h), arc, tube, np.radians(np.linspace(-80, 80, 17))
+        )
+        # Squash the handle's arc along x so that it stays within a hand's reach of the body.
+        handle.apply_transform(np.diag([0.5, 1, 1, 1]))
+        handle.apply_translation((0.5 * (r - 0.5 * tube), 0, 0))
+        return {"body": [body], "handle": [handle]}
+    # pan: up to 29.5 cm with its handle
+    r, depth = rng.uniform(0.08, 0.1), rng.uniform(0.04, 0.06)
+    wall, bottom = rng.uniform(0.003, 0.005), rng.uniform(0.004, 0.006)
+    flare = rng.uniform(0.0, 0.015)
+    body = _revolve(
+        [
+            (0, 0),
+            (r - flare, 0),
+            (r, depth),
+            (r - wall, depth),
+            (r - flare - wall, bottom),
+            (0, bottom),
+        ],
+        sections=48,
+    )
+    h_len = min(rng.uniform(0.08, 0.11), 0.295 - 2 * r)
+    h_wid, h_thk = rng.uniform(0.022, 0.03), rng.uniform(0.012, 0.018)
+    z = depth - h_thk - rng.uniform(0.0, 0.01)
+    handle = _box((r - wall - 0.005, -h_wid / 2, z), (r + h_len, h_wid / 2, z + h_thk))
+    return {"body": [body], "handle": [handle]}
+
+
 FAMILIES: dict[str, Callable[[np.random.Generator], dict[str, list[trimesh.Trimesh]]]] = {
     "mug": _mug,
     "knife": _knife,
@@ -164,8 +377,16 @@ FAMILIES: dict[str, Callable[[np.random.Generator], dict[str, list[trimesh.Trime
     "bottle": _bottle,
     "scissors": _scissors,
     "hammer": _hammer,
+    "box": _box_family,
+    "can": _can,
+    "bowl": _bowl,
+    "flat_tool": _flat_tool,
+    "shoe": _shoe,
+    "large": _large,
 }
 """Family name -> builder of its named parts from an RNG."""
+PAPER_FAMILIES = ("mug", "knife", "wine_glass", "bottle", "scissors", "hammer")
+"""The first six families: those of ``objects/procedural/*.txt`` and the paper tables."""
 
 
 def make_procedural(name: str) -> LabelledMesh:
@@ -189,6 +410,12 @@ def make_procedural(name: str) -> LabelledMesh:
     return from_parts(parts, f"{family}-{seed:04d}")
 
 
-def split_names(split: str) -> list[str]:
-    """Sources of one split (``train``, ``validation``, ``test``): every family x its seeds."""
-    return [f"{PROCEDURAL_PREFIX}{f}-{s:04d}" for f in FAMILIES for s in SPLIT_SEEDS[split]]
+def split_names(split: str, families: Sequence[str] = PAPER_FAMILIES) -> list[str]:
+    """Sources of one split (``train``, ``validation``, ``test``): each family x its seeds.
+
+    Args:
+      split: a key of `SPLIT_SEEDS`.
+      families: by default `PAPER_FAMILIES`, those of ``objects/procedural/*.txt``; pass
+        `FAMILIES` for every family.
+    """
+    return [f"{PROCEDURAL_PREFIX}{f}-{s:04d}" for f in families for s in SPLIT_SEEDS[split]]

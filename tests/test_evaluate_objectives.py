@@ -23,7 +23,7 @@ from graspxl_jax.evaluate.objectives import (
     to_entries,
 )
 from graspxl_jax.evaluate.protocol import _chunk_length, plan_trials
-from graspxl_jax.objects import split_names
+from graspxl_jax.objects import FAMILIES, split_names
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GOOD = {
@@ -174,7 +174,7 @@ def test_training_and_validation_lists():
     assert not set(train) & set(val)
     for names, split in ((train, "train"), (val, "validation")):
         procedural = [n for n in names if n.startswith("procedural:")]
-        assert procedural and set(procedural) <= set(split_names(split))
+        assert procedural and set(procedural) <= set(split_names(split, FAMILIES))
         others = [n for n in names if not n.startswith("procedural:")]
         assert any("pybullet_random_urdfs" in n for n in others)
         assert any("/gso/" in n for n in others)

@@ -77,11 +77,24 @@ def test_the_test_split_meets_the_quotas():
     q = splits.quotas(comp)
     assert comp["objects"] >= 50 and comp["objects"] * 4 >= 200
     unmet = {k for k, (_, met) in q.items() if not met}
-    # Shoe-like objects: none outside training passes the default size filter (the header
-    # says so); every other quota holds.
-    assert unmet <= {"shoe"}, unmet
+    assert not unmet, unmet
     header = " ".join(ln[2:] for ln in TEXTS["test"].split("\n\n")[0].splitlines())
-    assert ("shoe" in unmet) == ("shoe 0 % (>= 10 %: NOT MET)" in header)
+    assert "NOT MET" not in header
+    # The shoe-like objects are the procedural shoes (the GSO shoes fail the size filter).
+    shoes = [line for line, _, _, cats in ROWS["test"] if "shoe" in cats]
+    assert shoes and all(line.startswith("procedural:shoe-") for line in shoes), shoes
+
+
+def test_procedural_seeds_per_family():
+    for family in splits.FAMILIES:
+        seeds = [set(splits.procedural_seeds(family, s)) for s in splits.SPLITS]
+        assert not (seeds[0] & seeds[1] or seeds[0] & seeds[2] or seeds[1] & seeds[2]), family
+        assert not set(range(104, 130)) & set.union(*seeds), family  # the paper tables' seeds
+    assert splits.procedural_seeds("mug", "test") == range(130, 133)
+    assert splits.procedural_seeds("shoe", "test") == range(130, 139)
+    assert splits.assign("procedural/shoe-0138", "0" * 16) == "test"
+    assert splits.assign("procedural/box-0132", "0" * 16) is None
+    assert splits.assign("procedural/box-0103", "0" * 16) == "validation"
 
 
 def test_categories():

@@ -12,7 +12,7 @@ compares them with the files. The rule (docs/objects.md, "Splits"):
    to train (a pybullet object of it that the rule sends to train is held out: in no list).
 2. ``graspxl_mixed_train`` (CC BY-NC) goes only to ``train_noncommercial.txt``;
    ``graspxl_partnet_test`` (the paper's test set) is in no list.
-3. Procedural objects: by seed (`PROCEDURAL_SEEDS`).
+3. Procedural objects: by family and seed (`procedural_seeds`).
 4. Every other file: ``bucket = int(sha256[:16], 16) % 100`` of its content digest (the bytes
    `load_mesh` hashes); ``bucket < test`` goes to test, ``< validation`` to validation, the rest
    to train, with the thresholds of its source in `SHARES`.
@@ -60,11 +60,27 @@ PartNet-derived objects are modelled."""
 SHARES = {"ycb": (60, 70), "gso": (60, 70), "pybullet": (1, 6)}
 """Per source: ``bucket < a`` test, ``a <= bucket < b`` validation, the rest train."""
 PROCEDURAL_SEEDS = {"train": range(0, 100), "validation": range(100, 104), "test": range(130, 133)}
-"""Seeds of every family in each list. 0-99 and 100-103 are `procedural.SPLIT_SEEDS`' train
-seeds and the first validation seeds; 104-129 (the rest of its validation split and the
-procedural test split of the paper tables) are in none of these lists; 130-132 were never
-generated before these lists (three seeds: enough knives, scissors and hammers for the test
-split's tall and thin quotas, 9 and 8 objects where 7 are needed)."""
+"""Seeds of every family in each list, but for the test seeds of `TEST_SEEDS`' families. 0-99
+and 100-103 are `procedural.SPLIT_SEEDS`' train seeds and the first validation seeds; 104-129
+(the rest of its validation split and the procedural test split of the paper tables) are in
+none of these lists; 130 on were never generated before these lists (three seeds: enough
+knives, scissors and hammers for the test split's tall and thin quotas)."""
+TEST_SEEDS = {
+    **{f: range(130, 132) for f in ("box", "can", "bowl", "flat_tool", "large")},
+    "shoe": range(130, 139),
+}
+"""The test seeds of the families added after the paper's six (`procedural.PAPER_FAMILIES`):
+two each, and nine shoes for the shoe-like quota. Fewer than three because the real-mesh quota
+(40 %) caps the test split at 82 objects with its 33 scans: 62 objects before them, 10 of the
+four families, 9 shoes (11 % of 81)."""
+
+
+def procedural_seeds(family: str, split: str) -> range:
+    """The seeds of one procedural family in one list (`PROCEDURAL_SEEDS`, `TEST_SEEDS`)."""
+    if split == "test" and family in TEST_SEEDS:
+        return TEST_SEEDS[family]
+    return PROCEDURAL_SEEDS[split]
+
 
 TRAINED_ON = frozenset(
     [f"pybullet/{i:03d}" for i in range(10)]
@@ -185,7 +201,7 @@ def corpus(shared: pathlib.Path = DEFAULT_SHARED) -> list[Item]:
         items.append(Item("pybullet", f"pybullet/{i:03d}", line, path))
     for split in SPLITS:
         for family in FAMILIES:
-            for seed in PROCEDURAL_SEEDS[split]:
+            for seed in procedural_seeds(family, split):
                 name = f"{family}-{seed:04d}"
                 line = f"{PROCEDURAL_PREFIX}{name}"
                 items.append(Item("procedural", f"procedural/{name}", line, line))
@@ -308,8 +324,8 @@ def assign(name: str, digest: str) -> str | None:
     if source == "graspxl_mixed_train":
         return NONCOMMERCIAL
     if source == "procedural":
-        seed = int(rest.rpartition("-")[2])
-        return next((s for s in SPLITS if seed in PROCEDURAL_SEEDS[s]), None)
+        family, _, seed = rest.rpartition("-")
+        return next((s for s in SPLITS if int(seed) in procedural_seeds(family, s)), None)
     if source not in SHARES:
         return None  # graspxl_partnet_test and anything unknown
     if name in TRAINED_ON:
@@ -459,9 +475,9 @@ def header(split: str, comp: dict) -> list[str]:
         lines += _comment("Quotas of issue 45: " + "; ".join(parts) + ".")
         if not quotas(comp)["shoe"][1]:
             lines += _comment(
-                "No shoe-like object outside the training pins passes the default size filter "
-                "(the GSO shoes are 10.3-11 cm at their narrowest, the filter's limit 10 cm): "
-                "the shoe quota needs a shoe-like procedural family."
+                "Too few shoe-like objects: the GSO shoes fail the default size filter (10.3-11 "
+                "cm at their narrowest, the filter's limit 10 cm), so the procedural shoes' test "
+                "seeds (splits.TEST_SEEDS) set the share."
             )
     return lines
 

@@ -48,12 +48,15 @@ def test_closed_mug_gets_the_mass_of_its_walls():
     assert props.mass < 0.3 * RHO * np.pi * r * r * h
 
 
-def test_procedural_mug_is_its_shell():
-    mesh = clean_mesh(as_labelled_mesh("procedural:mug-0000"))
+@pytest.mark.parametrize("name", ["mug-0000", "bowl-0000"])
+def test_procedural_mug_and_bowl_are_their_shells(name):
+    """Their walls (4-6 and 3-6 mm) are modelled: the mass is that of the walls' volume, not of
+    the hull (mug-0000: 0.20 kg, its hull 0.76 kg; bowl-0000: 0.13 kg)."""
+    mesh = clean_mesh(as_labelled_mesh(f"procedural:{name}"))
     _, _, _, surface, closed, reference, method = scaled(mesh, ObjectConfig())
-    props, _ = _mass("procedural:mug-0000")
+    props, _ = _mass(f"procedural:{name}")
     assert method == "union_of_parts" and props.mass == pytest.approx(RHO * reference.volume)
-    assert props.mass < 0.3 * RHO * surface.convex_hull.volume  # 0.20 kg, its hull 0.76 kg
+    assert props.mass < 0.3 * RHO * surface.convex_hull.volume
 
 
 def test_open_bowl_is_a_sheet_of_the_wall_thickness():

@@ -1,11 +1,14 @@
 """Mass rules (issue 45): the shell rule on closed, hollow and open meshes, the paper's protocol,
 a URDF's stated mass and the user's mass / density. Meshes are built here; one `prepare`."""
 
+import json
+
 import numpy as np
 import pytest
 import trimesh
 
 from graspxl_jax.objects import ObjectConfig, asset_id, load_mesh, prepare
+from graspxl_jax.objects.cli import main
 from graspxl_jax.objects.load import clean_mesh, from_parts
 from graspxl_jax.objects.prepare import as_labelled_mesh, mass_properties, scaled
 
@@ -196,3 +199,11 @@ def test_the_cache_key_follows_the_mass_rule():
         )
     }
     assert len(keys) == 5
+
+
+def test_cli_mass_flag(tmp_path):
+    trimesh.creation.box((0.05, 0.04, 0.03)).export(tmp_path / "box.stl")
+    args = [str(tmp_path / "box.stl"), "--out", str(tmp_path / "out"), "--jobs", "1"]
+    assert main(["prepare", *args, "--mass", "0.25", "--cache-dir", str(tmp_path), "--quiet"]) == 0
+    line = json.loads((tmp_path / "out" / "manifest.jsonl").read_text())
+    assert line["status"] == "ok" and line["mass_kg"] == pytest.approx(0.25)

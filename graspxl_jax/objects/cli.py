@@ -15,7 +15,7 @@ from tqdm import tqdm
 from graspxl_jax import atomic
 from graspxl_jax.objects.areas import parse_selector
 from graspxl_jax.objects.cache import save_atomic
-from graspxl_jax.objects.config import ObjectConfig
+from graspxl_jax.objects.config import MASS_RULES, ObjectConfig
 from graspxl_jax.objects.errors import ObjectError
 from graspxl_jax.objects.parallel import LOCAL_RAY, run_prepare
 from graspxl_jax.objects.sources import expand_sources
@@ -59,6 +59,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--vertices", type=int, default=ObjectConfig.max_hull_vertices, help="hull vertex cap V"
     )
     p.add_argument("--no-filter", action="store_true", help="skip the paper's size filter")
+    p.add_argument(
+        "--mass-rule",
+        choices=MASS_RULES,
+        default=ObjectConfig.mass_rule,
+        help="shell (default) | paper (980 kg/m^3 x the solid, for the paper's tables)",
+    )
+    p.add_argument("--mass", type=float, default=None, metavar="KG", help="every object's mass")
+    p.add_argument(
+        "--density", type=float, default=None, metavar="KG_M3", help="the rule's density"
+    )
     p.add_argument("--cache-dir", default=None, help="cache root (default $GRASPXL_CACHE)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -76,6 +86,9 @@ def prepare_command(args: argparse.Namespace) -> dict:
         max_pieces=args.pieces,
         max_hull_vertices=args.vertices,
         apply_filter=not args.no_filter,
+        mass_rule=args.mass_rule,
+        mass=args.mass,
+        density=args.density,
     )
     selector = parse_selector(args.graspable)
     limits = WorkerLimits(args.time_limit or None, args.memory_limit or None)

@@ -15,7 +15,7 @@ from tqdm import tqdm
 from graspxl_jax import atomic
 from graspxl_jax.objects.areas import parse_selector
 from graspxl_jax.objects.cache import save_atomic
-from graspxl_jax.objects.config import ObjectConfig
+from graspxl_jax.objects.config import MASS_RULES, ObjectConfig
 from graspxl_jax.objects.errors import ObjectError
 from graspxl_jax.objects.parallel import LOCAL_RAY, run_prepare
 from graspxl_jax.objects.sources import expand_sources
@@ -54,6 +54,13 @@ class ObjectsPrepareOptions(Options):
     pieces: int = option(ObjectConfig.max_pieces, help="piece budget P")
     vertices: int = option(ObjectConfig.max_hull_vertices, help="hull vertex cap V")
     no_filter: bool = option(False, help="skip the paper's size filter")
+    mass_rule: str = option(
+        ObjectConfig.mass_rule,
+        choices=MASS_RULES,
+        help="shell (default) | paper (980 kg/m^3 x the solid, for the paper's tables)",
+    )
+    mass: float | None = option(None, metavar="KG", help="every object's mass")
+    density: float | None = option(None, metavar="KG_M3", help="the rule's density")
     cache_dir: str | None = option(None, help="cache root (default $GRASPXL_CACHE)")
     no_cache: bool = option(False, help="neither read nor write the cache")
     quiet: bool = option(False, help="no progress bar")
@@ -79,6 +86,9 @@ def prepare_command(args: ObjectsPrepareOptions) -> dict:
         max_pieces=args.pieces,
         max_hull_vertices=args.vertices,
         apply_filter=not args.no_filter,
+        mass_rule=args.mass_rule,
+        mass=args.mass,
+        density=args.density,
     )
     selector = parse_selector(args.graspable)
     limits = WorkerLimits(args.time_limit or None, args.memory_limit or None)

@@ -1,0 +1,139 @@
+"""The baseline the generalization work must beat: each shipped hand's policy, its PD baseline
+and its guidance alone on the validation and the test split, with 95 % confidence intervals.
+
+    python experiments/split_baselines.py run experiments/baselines/<commit>
+    python experiments/split_baselines.py table experiments/baselines/<commit>
+
+``run`` writes one ``python -m graspxl_jax.evaluate --json`` file per split, hand and controller
+(``<split>-<hand>-<controller>.json``): the split's list (``objects/validation.txt``,
+``objects/test.txt``), 4 objectives per object, seed 0, the native backend on one thread.
+Finished files are kept, and each evaluation keeps its finished batches (``--resume-dir``), so
+an interrupted run goes on where it stopped. ``table`` prints the markdown table of
+docs/evaluation.md: success rate with its 95 % interval, the objective errors, the share of
+"dropped" trials.
+
+The interval is a cluster bootstrap over objects (2000 resamples of the split's objects with
+replacement, each taking all its trials; the 2.5th and 97.5th percentiles of the success rate):
+the 4 trials of one object are not independent (an object that slips, slips from most
+headings), so a binomial interval over trials would be too narrow.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SPLITS = ("validation", "test")
+HANDS = ("mano", "shadow", "faive")
+CONTROLLERS = {
+    "shipped": ["--policy", "shipped"],
+    "pd": ["--baseline", "pd"],
+    "guidance": ["--baseline", "guidance"],
+}
+PER_OBJECT, SEED, RESAMPLES = 4, 0, 2000
+
+
+def run(out: pathlib.Path, splits=SPLITS, hands=HANDS, controllers=tuple(CONTROLLERS)) -> None:
+    """Evaluate every (split, hand, controller) not finished in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    for split in splits:
+        for hand in hands:
+            for name in controllers:
+                target = out / f"{split}-{hand}-{name}.json"
+                if target.exists():
+                    continue
+                cmd = [
+                    sys.executable, "-m", "graspxl_jax.evaluate", *CONTROLLERS[name],
+                    "--hand", hand, "--objects", str(ROOT / "objects" / f"{split}.txt"),
+                    "--per-object", str(PER_OBJECT), "--seed", str(SEED),
+                    "--backend", "native", "--threads", "1", "--no-progress",
+                    "--resume-dir", str(out / "batches" / target.stem),
+                    "--json", str(target),
+                ]  # fmt: skip
+                print(f"{target.name}: {' '.join(cmd[1:])}", flush=True)
+                subprocess.run(cmd, check=True, cwd=ROOT)
+
+
+def object_bootstrap(success: np.ndarray, objects: np.ndarray, resamples: int = RESAMPLES):
+    """``(low, high)``: the 95 % cluster-bootstrap interval of the success rate, resampling
+    objects (``objects`` ``(T,)`` names of the ``(T,)`` boolean ``success``)."""
+    names, index = np.unique(objects, return_inverse=True)
+    wins = np.bincount(index, weights=success.astype(float), minlength=len(names))
+    trials = np.bincount(index, minlength=len(names)).astype(float)
+    rng = np.random.default_rng(0)
+    pick = rng.integers(0, len(names), size=(resamples, len(names)))
+    rates = wins[pick].sum(1) / trials[pick].sum(1)
+    low, high = np.percentile(rates, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def row(path: pathlib.Path) -> dict:
+    """One table row of an evaluate ``--json`` file."""
+    d = json.loads(path.read_text())
+    trials = d["trials"]
+    success = np.array([t["success"] for t in trials])
+    objects = np.array([t["object"] for t in trials])
+    low, high = object_bootstrap(success, objects)
+    overall = d["overall"]
+    outcomes = overall["outcomes"]
+    return dict(
+        trials=len(trials),
+        objects=len(set(objects)),
+        success=float(success.mean()),
+        low=low,
+        high=high,
+        midpoint_cm=overall["successful"]["midpoint_error_cm"],
+        heading_rad=overall["successful"]["heading_error_rad"],
+        dropped=outcomes.get("dropped", 0) / len(trials),
+        seconds=d.get("seconds"),
+    )
+
+
+def table(folder: pathlib.Path) -> str:
+    """The markdown table of every file in ``folder``."""
+    lines = [
+        "| split | hand | controller | objects | trials | success (95 % CI) | midpoint err. (cm) "
+        "| heading err. (rad) | dropped |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for split in SPLITS:
+        for hand in HANDS:
+            for name in CONTROLLERS:
+                path = folder / f"{split}-{hand}-{name}.json"
+                if not path.exists():
+                    continue
+                r = row(path)
+                lines.append(
+                    f"| {split} | {hand} | {name} | {r['objects']} | {r['trials']} | "
+                    f"{100 * r['success']:.1f} % ({100 * r['low']:.1f}-{100 * r['high']:.1f}) | "
+                    f"{r['midpoint_cm']:.2f} | {r['heading_rad']:.3f} | "
+                    f"{100 * r['dropped']:.0f} % |"
+                )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="evaluate into a folder")
+    r.add_argument("out", type=pathlib.Path)
+    r.add_argument("--splits", nargs="+", default=SPLITS, choices=SPLITS)
+    r.add_argument("--hands", nargs="+", default=HANDS, choices=HANDS)
+    t = sub.add_parser("table", help="print the table of a folder")
+    t.add_argument("folder", type=pathlib.Path)
+    args = p.parse_args(argv)
+    if args.command == "run":
+        run(args.out, args.splits, args.hands)
+    else:
+        print(table(args.folder))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

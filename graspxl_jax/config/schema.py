@@ -136,6 +136,11 @@ def train_config(hand: str, plan: bool = False) -> config_dict.ConfigDict:
     # Stored with the run, so evaluation and rollouts of its policy restore the physics it
     # trained in (`scene_config`).
     cfg.scene = config_dict.ConfigDict(scene_settings(SceneConfig()))
+    # Each training object also at these sizes (factors on its source size), each size a
+    # prepared and cached object of its own: a size changes the collision pieces, so it cannot
+    # be a per-episode factor (`graspxl_jax.train.load_objects`). (1.0,): the objects as given.
+    cfg.objects = config_dict.ConfigDict()
+    cfg.objects.scale_variants = (1.0,)
 
     name = hand.rsplit(":", 1)[-1].lower()
     cfg.update_from_flattened_dict(HAND_OVERRIDES.get(name, {}))

@@ -56,7 +56,8 @@ REWARD_SCALES = {
 def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     """Env settings in groups; override with dotted keys, e.g. ``cfg.reward.scales.midpoint``.
 
-    Groups: ``episode`` (timing, start, termination), ``physics``, ``action`` (the residual's
+    Groups: ``episode`` (timing, start, termination), ``physics``, ``randomize`` (per-episode
+    factors on the object's mass and friction), ``action`` (the residual's
     scale and frame), ``guidance`` (wrist and finger), ``observation``, ``reward`` (weights per
     term and the terms' caps), ``success``, ``plan`` (the grasp plan's part of the action,
     `graspxl_jax.env.plan`), ``objective`` (the sampling heuristics). A command's ``--set``
@@ -84,6 +85,13 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     # friction lets a held object creep out of the grip (see `IMPRATIO`).
     ph.impratio = IMPRATIO
     ph.max_velocity = 100.0  # |qvel| beyond this counts as a physics blow-up
+
+    # Per-episode factors on the object (`graspxl_jax.env.randomize`): its mass and inertia
+    # (log-uniform in [mass_low, mass_high]) and its pieces' sliding friction (uniform in
+    # [friction_low, friction_high]). All 1: off, and the episode draws nothing.
+    rz = cfg.randomize = config_dict.ConfigDict()
+    rz.mass_low = rz.mass_high = 1.0
+    rz.friction_low = rz.friction_high = 1.0
 
     a = cfg.action = config_dict.ConfigDict()
     a.wrist_std = 0.005  # wrist PD-target offset per unit action, this step only (m, rad)
@@ -152,6 +160,23 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     o.toward_centroid = 0.01  # m, midpoint moved toward the graspable centroid
     o.min_clearance = 0.005  # m, open hand above the table at start and target
     cfg.lock()
+    return cfg
+
+
+def check_config(cfg: config_dict.ConfigDict) -> config_dict.ConfigDict:
+    """``cfg`` once its values that no type check catches are checked.
+
+    Raises:
+      ValueError: ``action.wrist_frame`` not ``hand`` / ``world``; a ``randomize`` range with
+        low > high or a factor <= 0.
+    """
+    frame = cfg.action.wrist_frame
+    if frame not in ("hand", "world"):
+        raise ValueError(f"action.wrist_frame must be 'hand' or 'world', got {frame!r}")
+    for name in ("mass", "friction"):
+        low, high = cfg.randomize[f"{name}_low"], cfg.randomize[f"{name}_high"]
+        if not 0 < low <= high:
+            raise ValueError(f"randomize.{name}_low/high: need 0 < low <= high, got {low}, {high}")
     return cfg
 
 

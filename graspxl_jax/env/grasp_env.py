@@ -22,8 +22,8 @@ import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import Env, State
 
-from graspxl_jax.env import guidance
-from graspxl_jax.env.config import default_config
+from graspxl_jax.env import guidance, randomize
+from graspxl_jax.env.config import check_config, default_config
 from graspxl_jax.env.features import Features, compute_features, zero_features
 from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
 from graspxl_jax.env.observation import observe
@@ -61,10 +61,7 @@ class GraspEnv(Env):
     def __init__(self, scene: Scene, obj: ObjectData, config=None, physics=None):
         self._scene = scene
         self._index = scene.index
-        self._cfg = config if config is not None else default_config()
-        frame = self._cfg.action.wrist_frame
-        if frame not in ("hand", "world"):
-            raise ValueError(f"action.wrist_frame must be 'hand' or 'world', got {frame!r}")
+        self._cfg = check_config(config if config is not None else default_config())
         m = scene.mj_model
         self._n_substeps = max(1, round(self._cfg.episode.ctrl_dt / m.opt.timestep))
         if physics is None:
@@ -145,14 +142,15 @@ class GraspEnv(Env):
         """Start an episode for a given objective in ``world`` (None: `default_world`): wrist
         30 cm back along the heading, open pose, object at rest."""
         world = self._default_world if world is None else world
-        obj, idx = world.object, self._index
+        rng, drawn = randomize.draw(rng, self._cfg)  # the episode's object physics, or None
+        obj, idx = randomize.drawn_object(world.object, drawn), self._index
         wrist = wrist_pose(objective, self._mid_local, self._cfg.episode.start_distance)
         qpos = jnp.asarray(self._qpos0).at[np.asarray(idx.wrist_qpos_adr)].set(wrist)
         o = idx.object_qpos_adr
         qpos = qpos.at[o : o + 3].set(obj.rest_pos).at[o + 3 : o + 7].set(obj.rest_quat)
         ctrl = jnp.asarray(self._ctrl0).at[self._wrist_act].set(wrist)
         # The hand starts 30 cm away: no hand contacts to read yet.
-        data = self._physics.init(world.model, qpos, ctrl)
+        data = self._physics.init(world.model, qpos, ctrl, drawn)
         info = dict(
             objective=objective,
             guide=guidance.own_guide(objective, self._finger_closed[0], self._cfg.guidance.press),
@@ -161,6 +159,7 @@ class GraspEnv(Env):
             closing=jnp.zeros(()),  # 1 once the finger guidance closes
             t=jnp.zeros((), jnp.int32),
             rng=rng,
+            **randomize.info(drawn),
         )
         f = self._features(self._physics.readout(data), obj, objective)
         obs = self._observe(f, obj.mass, jnp.zeros(()), jnp.zeros(()))
@@ -172,7 +171,8 @@ class GraspEnv(Env):
         """One control step in ``world`` (None: `default_world`): residual targets + guidance,
         the physics substeps, features, reward."""
         world = self._default_world if world is None else world
-        cfg, idx, info, obj = self._cfg, self._index, state.info, world.object
+        cfg, idx, info, drawn = self._cfg, self._index, state.info, state.info.get(randomize.DRAW)
+        obj = randomize.drawn_object(world.object, drawn)
         data = state.pipeline_state
         r = self._physics.readout(data)
         a = jnp.clip(action, -1.0, 1.0)
@@ -210,7 +210,7 @@ class GraspEnv(Env):
         )
         ctrl = r.ctrl.at[fa].set(finger).at[self._wrist_act].set(wrist)
 
-        data = self._physics.step(world.model, data, ctrl, hold=cfg.phase == "fixed")
+        data = self._physics.step(world.model, data, ctrl, cfg.phase == "fixed", drawn)
         f = self._features(self._physics.readout(data), obj, goal)
         reward, terms = self._reward(f, obj.mass, up * lift_step / cfg.episode.ctrl_dt)
         unstable = f.unstable > 0

@@ -15,6 +15,7 @@ import jax
 
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.objects.asset import ObjectAsset
+from graspxl_jax.physics.draw import Draw
 from graspxl_jax.physics.mjx_backend import MjxPhysics
 from graspxl_jax.physics.native import NativeData, NativePhysics, native_models, usable_cores
 from graspxl_jax.physics.readout import Readout, StaticMaps, static_maps
@@ -63,6 +64,7 @@ def make_physics(
 
 __all__ = [
     "BACKENDS",
+    "Draw",
     "MjxPhysics",
     "NativeData",
     "NativePhysics",

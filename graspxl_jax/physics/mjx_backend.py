@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
+from graspxl_jax.physics.draw import Draw, object_rows
 from graspxl_jax.physics.readout import Readout, StaticMaps, static_maps
 from graspxl_jax.scene.build import Scene
 
@@ -49,18 +50,38 @@ class MjxPhysics:
         self._impratio = float(impratio)
         self._n_substeps = int(n_substeps)
         self.default_world = scene.mjx_model
+        self._object_rows = object_rows(scene.index)
 
-    def init(self, m: mjx.Model, qpos: jax.Array, ctrl: jax.Array) -> mjx.Data:
+    def _varied(self, m: mjx.Model, draw: Draw | None) -> mjx.Model:
+        """``m`` with ``draw`` applied to the object (None: ``m``)."""
+        if draw is None:
+            return m
+        body, geoms = self._object_rows
+        return m.replace(
+            body_mass=m.body_mass.at[body].multiply(draw.mass_scale),
+            body_inertia=m.body_inertia.at[body].multiply(draw.mass_scale),
+            geom_friction=m.geom_friction.at[geoms, 0].multiply(draw.friction_scale),
+        )
+
+    def init(
+        self, m: mjx.Model, qpos: jax.Array, ctrl: jax.Array, draw: Draw | None = None
+    ) -> mjx.Data:
         """Data at ``qpos`` / ``ctrl`` at rest: positions only (no collision, no dynamics), so
-        the reset's compile holds no second copy of the collision and solver code."""
+        the reset's compile holds no second copy of the collision and solver code. ``draw``:
+        the episode's object changes (`Draw`), or None."""
+        m = self._varied(m, draw)
         data = mjx.make_data(m).replace(qpos=qpos, ctrl=ctrl)
         return mjx.transmission(m, mjx.tendon(m, mjx.com_pos(m, mjx.kinematics(m, data))))
 
-    def step(self, m: mjx.Model, d: mjx.Data, ctrl: jax.Array, hold: bool) -> mjx.Data:
+    def step(
+        self, m: mjx.Model, d: mjx.Data, ctrl: jax.Array, hold: bool, draw: Draw | None = None
+    ) -> mjx.Data:
         """One control step with PD targets ``ctrl`` ``(nu,)``; ``hold``: the object stays at
-        its pose of the step's start (phase `fixed`)."""
+        its pose of the step's start (phase `fixed`); ``draw``: as `init`."""
         o, v = self._index.object_qpos_adr, self._index.object_dof_adr
-        m = m.tree_replace({"opt.impratio": jnp.asarray(self._impratio, jnp.float32)})
+        m = self._varied(m, draw).tree_replace(
+            {"opt.impratio": jnp.asarray(self._impratio, jnp.float32)}
+        )
         obj_q = d.qpos[o : o + 7]
 
         def sub(data, _):

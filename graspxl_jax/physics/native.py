@@ -24,6 +24,7 @@ and the object-table contact. They are read in the last substep's forward pass, 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 import threading
@@ -39,6 +40,7 @@ from mujoco import rollout as mj_rollout
 from graspxl_jax import rotations as rot
 from graspxl_jax.errors import SceneError
 from graspxl_jax.objects.asset import ObjectAsset
+from graspxl_jax.physics.draw import Draw, object_rows
 from graspxl_jax.physics.readout import Readout, static_maps
 from graspxl_jax.scene.build import Scene, compile_object_model
 from graspxl_jax.scene.index import OBJECT_BODY, TABLE_GEOM
@@ -271,7 +273,9 @@ class NativePhysics:
         self._h = float(m.opt.timestep)
         self._datas = [mujoco.MjData(m) for _ in range(threads)]
         self._pool = mj_rollout.Rollout(nthread=threads if threads > 1 else 0)
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
+        self._object_rows = object_rows(scene.index)
+        self._varied: dict[int, tuple[mujoco.MjModel, mujoco.MjModel]] = {}  # slot: (base, copy)
         o = self._index.object_qpos_adr
         self._obj_q = slice(1 + o, 1 + o + 7)  # in the state vector: time, qpos, qvel, ...
         v = self._index.object_dof_adr
@@ -313,21 +317,27 @@ class NativePhysics:
             sensordata=jax.ShapeDtypeStruct((self._ns,), f32),
         )
 
-    def init(self, world: jax.Array, qpos: jax.Array, ctrl: jax.Array) -> NativeData:
+    def init(
+        self, world: jax.Array, qpos: jax.Array, ctrl: jax.Array, draw: Draw | None = None
+    ) -> NativeData:
         """The state at ``qpos`` ``(nq,)`` at rest with targets ``ctrl`` ``(nu,)``, after a
-        forward pass (its sensors read)."""
+        forward pass (its sensors read). ``draw``: the episode's object changes (`Draw`), or
+        None."""
         return jax.pure_callback(
             self._host_init,
             self._shapes(),
             jnp.asarray(world, jnp.int32),
             jnp.asarray(qpos, jnp.float32),
             jnp.asarray(ctrl, jnp.float32),
+            *_draw_args(draw),
             vmap_method="broadcast_all",
         )
 
-    def step(self, world: jax.Array, d: NativeData, ctrl: jax.Array, hold: bool) -> NativeData:
+    def step(
+        self, world: jax.Array, d: NativeData, ctrl: jax.Array, hold: bool, draw: Draw | None = None
+    ) -> NativeData:
         """One control step with PD targets ``ctrl`` ``(nu,)``; ``hold``: the object stays at
-        its pose of the step's start (phase `fixed`)."""
+        its pose of the step's start (phase `fixed`); ``draw``: as `init`."""
         fn = self._host_step_hold if hold else self._host_step
         return jax.pure_callback(
             fn,
@@ -336,6 +346,7 @@ class NativePhysics:
             d.state,
             d.warmstart,
             jnp.asarray(ctrl, jnp.float32),
+            *_draw_args(draw),
             vmap_method="broadcast_all",
         )
 
@@ -425,10 +436,27 @@ class NativePhysics:
         return out
 
     # -- host ----------------------------------------------------------------------------
-    def _models_of(self, world: np.ndarray) -> list[mujoco.MjModel]:
+    def _models_of(self, world: np.ndarray, draw=None) -> list[mujoco.MjModel]:
+        """The models of the worlds' object indices ``world`` ``(N,)``; with ``draw`` ``(N, 2)``
+        (mass and friction scales), each world's own copy with its draw applied."""
         if world.size and (world.min() < 0 or world.max() >= len(self._models)):
             raise SceneError(f"object index out of range [0, {len(self._models)}): {world}")
-        return [self._models[k] for k in world]
+        models = [self._models[k] for k in world]
+        if draw is None:
+            return models
+        body, geoms = self._object_rows
+        draw = np.asarray(draw, np.float64).reshape(len(models), 2)
+        out = []
+        for w, (base, (mass, friction)) in enumerate(zip(models, draw, strict=True)):
+            kept = self._varied.get(w)
+            if kept is None or kept[0] is not base:  # this slot's copy, made once per object
+                kept = self._varied[w] = (base, copy.copy(base))
+            m = kept[1]
+            m.body_mass[body] = base.body_mass[body] * mass
+            m.body_inertia[body] = base.body_inertia[body] * mass
+            m.geom_friction[geoms, 0] = base.geom_friction[geoms, 0] * friction
+            out.append(m)
+        return out
 
     def _out(self, lead, state, warm, ctrl, sens) -> NativeData:
         state = np.ascontiguousarray(state, np.float64)
@@ -442,7 +470,7 @@ class NativePhysics:
             sensordata=np.asarray(sens, np.float32).reshape(*lead, -1),
         )
 
-    def _host_init(self, world, qpos, ctrl) -> NativeData:
+    def _host_init(self, world, qpos, ctrl, draw=None) -> NativeData:
         world = np.asarray(world, np.int64)
         lead = world.shape
         world = world.reshape(-1)
@@ -452,7 +480,7 @@ class NativePhysics:
         sens = np.empty((len(world), self._ns))
         d = self._datas[0]
         with self._lock:
-            for w, m in enumerate(self._models_of(world)):  # a reset, not the hot path
+            for w, m in enumerate(self._models_of(world, draw)):  # a reset, not the hot path
                 mujoco.mj_resetData(m, d)
                 d.qpos[:], d.ctrl[:] = qpos[w], ctrl[w]
                 mujoco.mj_forward(m, d)
@@ -460,14 +488,14 @@ class NativePhysics:
                 sens[w] = d.sensordata
         return self._out(lead, state, np.zeros((len(world), self._nv)), ctrl, sens)
 
-    def _inputs(self, world, state, warm, ctrl):
+    def _inputs(self, world, state, warm, ctrl, draw):
         world = np.asarray(world, np.int64)
         lead = world.shape
         n = world.size
         state = np.ascontiguousarray(state, np.uint32).reshape(n, -1).view(np.float64)
         warm = np.ascontiguousarray(warm, np.uint32).reshape(n, -1).view(np.float64)
         ctrl = np.asarray(ctrl, np.float32).reshape(n, -1)
-        return lead, self._models_of(world.reshape(-1)), state, warm, ctrl
+        return lead, self._models_of(world.reshape(-1), draw), state, warm, ctrl
 
     def _roll(self, models, state, warm, control, nstep):
         """``nstep`` steps of every world: states ``(N, nstep, nstate)``, sensors of the last."""
@@ -489,15 +517,20 @@ class NativePhysics:
             self.rollout_seconds += time.perf_counter() - start
         return out, sens[:, -1]
 
-    def _host_step(self, world, state, warm, ctrl) -> NativeData:
-        lead, models, state, warm, ctrl = self._inputs(world, state, warm, ctrl)
-        out, sens = self._roll(models, state, warm, ctrl.astype(np.float64), self._n_substeps)
+    def _host_step(self, world, state, warm, ctrl, draw=None) -> NativeData:
+        with self._lock:  # the worlds' varied models stay as set until the rollout is done
+            lead, models, state, warm, ctrl = self._inputs(world, state, warm, ctrl, draw)
+            out, sens = self._roll(models, state, warm, ctrl.astype(np.float64), self._n_substeps)
         before = out[:, -2] if self._n_substeps > 1 else state
         warm = (out[:, -1, self._qvel] - before[:, self._qvel]) / self._h
         return self._out(lead, out[:, -1], warm, ctrl, sens)
 
-    def _host_step_hold(self, world, state, warm, ctrl) -> NativeData:
-        lead, models, state, warm, ctrl = self._inputs(world, state, warm, ctrl)
+    def _host_step_hold(self, world, state, warm, ctrl, draw=None) -> NativeData:
+        with self._lock:
+            return self._step_hold(world, state, warm, ctrl, draw)
+
+    def _step_hold(self, world, state, warm, ctrl, draw) -> NativeData:
+        lead, models, state, warm, ctrl = self._inputs(world, state, warm, ctrl, draw)
         held = state[:, self._obj_q].copy()
         control = ctrl.astype(np.float64)
         for _ in range(self._n_substeps):
@@ -507,6 +540,13 @@ class NativePhysics:
             warm = (new[:, self._qvel] - state[:, self._qvel]) / self._h
             state = new
         return self._out(lead, state, warm, ctrl, sens)
+
+
+def _draw_args(draw: Draw | None) -> tuple:
+    """The host call's extra argument for ``draw``: none, or its ``(2,)`` float32 scales."""
+    if draw is None:
+        return ()
+    return (jnp.stack([draw.mass_scale, draw.friction_scale]).astype(jnp.float32),)
 
 
 def _axis_angle_mat(axis: jax.Array, angle: jax.Array) -> jax.Array:

@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         cfg, sources = _config(args)
-        objects = load_objects(sources, args.object_cache)
+        objects = load_objects(sources, args.object_cache, cfg.objects.scale_variants)
         if args.resume:
             run_dir = pathlib.Path(args.resume)
         else:

@@ -40,10 +40,12 @@ DEFAULT_OBJECTS = tuple(
 
 
 def load_objects(
-    sources: Sequence[str], cache_dir: str | pathlib.Path | None = None
+    sources: Sequence[str],
+    cache_dir: str | pathlib.Path | None = None,
+    scales: Sequence[float] = (1.0,),
 ) -> list[tuple[str, ObjectAsset]]:
     """Prepare (or fetch from the cache) the objects named by ``sources``, in contained
-    workers (`graspxl_jax.objects.run_prepare`).
+    workers (`graspxl_jax.objects.run_prepare`), each at every size of ``scales``.
 
     An object that fails (a bad mesh, a coacd crash) or is filtered is left out with a line
     on stderr; the run trains on the others (its identity lists those).
@@ -51,26 +53,41 @@ def load_objects(
     Args:
       sources: list files (e.g. under ``objects/``), procedural names or mesh paths.
       cache_dir: the objects cache (default: the objects pipeline's).
+      scales: factors on each source's size (the run config's ``objects.scale_variants``); 1.0
+        is the source as it is (``ObjectConfig()``), another factor ``f`` a pipeline run of
+        its own (``ObjectConfig(scale="f")``: other collision pieces, checked by the size
+        filter again), listed as ``<source>@f``.
 
     Returns:
-      ``(source, asset)`` pairs, in `expand_sources` order.
+      ``(source, asset)`` pairs, in `expand_sources` order, each source's sizes together.
 
     Raises:
-      GraspXLError: no source gives a usable object.
+      GraspXLError: no source gives a usable object, or a scale that is not > 0.
     """
+    if not scales or any(not s > 0 for s in scales):
+        raise GraspXLError(f"objects.scale_variants must be factors > 0, got {tuple(scales)}")
     expanded = expand_sources(list(sources))
-    results = dict(run_prepare(expanded, ObjectConfig(), cache_dir=cache_dir))
+    results = {
+        s: dict(run_prepare(expanded, _sized(s), cache_dir=cache_dir))
+        for s in dict.fromkeys(scales)
+    }
     out = []
     for i, source in enumerate(expanded):
-        r = results[i]
-        if r.asset is None:
-            line = r.line
-            print(f"skipped {source}: {line['status']} ({line['reason']})", file=sys.stderr)
-        else:
-            out.append((source, r.asset))
+        for s, found in results.items():
+            r, name = found[i], source if s == 1.0 else f"{source}@{s:g}"
+            if r.asset is None:
+                line = r.line
+                print(f"skipped {name}: {line['status']} ({line['reason']})", file=sys.stderr)
+            else:
+                out.append((name, r.asset))
     if not out:
         raise GraspXLError(f"no usable objects in {list(sources)}")
     return out
+
+
+def _sized(scale: float) -> ObjectConfig:
+    """The pipeline settings of a training object at ``scale`` times its source size."""
+    return ObjectConfig() if scale == 1.0 else ObjectConfig(scale=f"{scale:g}")
 
 
 def _jsonable(x):

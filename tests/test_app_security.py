@@ -189,6 +189,10 @@ def test_the_set_box_accepts_bounded_values(app):
         (lambda app: app.update(object_cache="/tmp/elsewhere"), "set by the app's command line"),
         (lambda app: app.update(object_name="../../etc/passwd"), "unknown built-in object"),
         (lambda app: app.set_graspable("[" * 30000), "at most"),
+        (lambda app: app.set_mass(float("nan")), "object mass (kg)"),
+        (lambda app: app.set_mass(1e9), "object mass (kg)"),
+        (lambda app: app.set_mass(-0.2), "object mass (kg)"),
+        (lambda app: app.set_mass("heavy"), "object mass (kg)"),
     ],
 )
 def test_numbers_and_fixed_settings_are_checked_on_the_server(app, attempt, message):

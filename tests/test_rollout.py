@@ -237,6 +237,9 @@ def test_mano_pose_composes_back_to_the_links(simulator):
         (["--set", "ppo.num_envs=8"], "training setting"),
         (["--set", "scene.cone=round"], "cone must be one of"),
         (["--policy", "/no/such/policy"], "does not exist"),
+        (["--mass", "0"], "--mass must be in (0, 100] kg"),
+        (["--mass", "nan"], "--mass must be in"),
+        (["--mass", "1e6"], "--mass must be in"),
     ],
 )
 def test_bad_arguments_fail_before_any_compile(argv, message, capsys, monkeypatch):
@@ -295,6 +298,16 @@ def test_overrides_reach_the_env_config_and_the_scene():
     assert inputs.config.reward.scales.midpoint == -3.0
     assert inputs.scene.cone == "elliptic" and inputs.choice.scene_config().cone == "pyramidal"
     assert not inputs.config.guidance.fingers  # the PD baseline's config, then the overrides
+
+
+def test_a_given_mass_is_the_object_s(tmp_path):
+    """``--mass`` reaches the objects pipeline: the prepared object weighs what was given."""
+    from graspxl_jax.rollout.run import build, check_inputs
+
+    inputs = check_inputs(policy="pd", source="procedural:mug-0000", mass=0.321)
+    assert inputs.mass == 0.321
+    asset, _ = build(inputs, cache_dir=tmp_path)
+    assert asset.mass == pytest.approx(0.321)
 
 
 def test_build_gives_each_kind_its_config_and_description():

@@ -59,6 +59,7 @@ class Choices:
       heading: ``--heading x,y,z`` or None (sampled); rotation: ``--rotation RAD`` or None;
         midpoint: ``--midpoint x,y,z`` or None.
       graspable: ``--graspable SELECTOR`` (parsed JSON) or None (the object's own labels).
+      mass: ``--mass KG`` or None (the objects pipeline's).
       num: ``--num K``; seed: ``--seed S``; overrides: ``--set key=value ...``.
       backend: ``--backend``; threads: ``--threads`` (None: not given).
       object_cache: ``--object-cache DIR`` (None: the pipeline's default).
@@ -72,6 +73,7 @@ class Choices:
     rotation: float | None = None
     midpoint: tuple[float, float, float] | None = None
     graspable: dict | list | None = None
+    mass: float | None = None
     num: int = 1
     seed: int = 0
     overrides: tuple[str, ...] = ()
@@ -105,6 +107,7 @@ class Choices:
             rotation=None if self.rotation is None else fmt_number(self.rotation),
             midpoint=None if self.midpoint is None else fmt_vector(self.midpoint),
             graspable=None if graspable is None else json.dumps(graspable, separators=(",", ":")),
+            mass=self.mass,
             num=self.num,
             seed=self.seed,
             set=tuple(self.overrides),

@@ -285,6 +285,10 @@ def check_choices(choices, trusted, limits: PageLimits):
             raise PageError("a graspable selector is a JSON object or list")
         if len(json.dumps(c.graspable)) > MAX_SELECTOR_CHARS:
             raise PageError(f"a selector is at most {MAX_SELECTOR_CHARS} characters")
+    if c.mass is not None and c.mass != trusted.mass:
+        from graspxl_jax.rollout.run import MAX_MASS_KG
+
+        changes["mass"] = page_float(c.mass, "object mass (kg)", 1e-3, MAX_MASS_KG)
     changes["num"] = page_int(c.num, "objectives K", 1, max(limits.max_num, trusted.num))
     changes["seed"] = page_int(c.seed, "seed", 0, MAX_SEED)
     if tuple(c.overrides) != tuple(trusted.overrides):

@@ -74,6 +74,7 @@ def build_panel(app) -> dict:
         options = controllers(app.limits.policies)
         first = next((k for k, v in options.items() if v == app.choices.policy), SHIPPED_LABEL)
         g["controller"] = gui.add_dropdown("controller", tuple(options), initial_value=first)
+        g["mass"] = gui.add_number("object mass (kg; 0: estimated)", 0.0, min=0.0, step=0.01)
         g["num"] = gui.add_number(
             "objectives K", app.choices.num, min=1, max=app.limits.max_num, step=1
         )
@@ -122,6 +123,7 @@ def build_panel(app) -> dict:
     app._on(g["controller"], lambda v: app.set_controller(v))
     app._on(g["num"], app.set_num)
     app._on(g["seed"], app.set_seed)
+    app._on(g["mass"], app.set_mass)
     app._on(g["overrides"], app.set_overrides)
     on_click(g["run"], lambda _: app.run_in_background())
     app._on(g["world"], lambda v: app.show(int(v), app._frame[1]))

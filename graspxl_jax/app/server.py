@@ -93,6 +93,7 @@ def batch_key(choices: Choices, inputs) -> tuple:
         choices.policy,
         inputs.source,
         selector,
+        choices.mass,
         choices.num,
         choices.overrides,
         inputs.backend,
@@ -245,6 +246,11 @@ class GraspApp:
     def set_num(self, num) -> bool:
         """K, the objectives (worlds) of a run: 1 to ``limits.max_num`` (`check_choices`)."""
         return self.update(num=num)
+
+    def set_mass(self, kg) -> bool:
+        """The object's mass in kg; 0 or None: the objects pipeline's estimate
+        (`check_choices` bounds it)."""
+        return self.update(mass=None if kg is None or kg == 0 else kg)
 
     def set_seed(self, seed) -> bool:
         """The objective sampling seed, a non-negative integer (`check_choices`)."""
@@ -723,6 +729,7 @@ class GraspApp:
         labels = [k for k, v in panel.controllers(self.limits.policies).items() if v == c.policy]
         if labels:
             self._sync(g["controller"], labels[0])
+        self._sync(g["mass"], 0.0 if c.mass is None else c.mass)
         self._sync(g["num"], c.num)
         self._sync(g["seed"], c.seed)
         self._sync(g["overrides"], " ".join(c.overrides))

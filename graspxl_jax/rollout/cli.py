@@ -47,6 +47,9 @@ class RolloutOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOptio
     graspable: str | None = option(
         None, metavar="SELECTOR", help="graspable-area selector: JSON text or .json file"
     )
+    mass: float | None = option(
+        None, metavar="KG", help="the object's mass (default: the pipeline's estimate or a URDF's)"
+    )
     num: int = option(1, metavar="K", help="objectives (worlds), 1 batch")
     seed: int = option(0, help="objective sampling seed")
     out: str = option("rollout_out", metavar="DIR", help="output directory")
@@ -77,6 +80,7 @@ class RolloutOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOptio
             rotation=self.rotation,
             midpoint=self.midpoint,
             graspable=self.graspable,
+            mass=self.mass,
             num=self.num,
             seed=self.seed,
             overrides=self.set,

@@ -24,7 +24,13 @@ from graspxl_jax.env import WorldBatch, build_worlds, episode_steps
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.hands import HandSpec
-from graspxl_jax.objects import ObjectAsset, expand_sources, parse_selector, prepare_contained
+from graspxl_jax.objects import (
+    ObjectAsset,
+    ObjectConfig,
+    expand_sources,
+    parse_selector,
+    prepare_contained,
+)
 from graspxl_jax.objects.procedural import FAMILIES, PROCEDURAL_PREFIX
 from graspxl_jax.rollout import export, video
 from graspxl_jax.rollout.motion import build_motion, metrics_summary, save_motion
@@ -34,6 +40,8 @@ from graspxl_jax.scene.build import SceneConfig
 
 DEFAULT_OBJECT = "procedural:mug-0000"
 DEFAULT_OUT = "rollout_out"
+MAX_MASS_KG = 100.0
+"""The heaviest object mass a rollout takes (kg): far beyond what any hand lifts."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +54,8 @@ class Inputs:
       num: K worlds; seed: objective sampling seed; config: the env config.
       backend: the physics, ``"mjx"`` or ``"native"`` (resolved); threads: native threads.
       scene: the scene settings (``n_pieces`` comes from the object); None: the controller's.
+      mass: the object's mass the user gave (kg), or None: the objects pipeline's (its mass
+        rule, or a URDF's ``<inertial>``).
     """
 
     hand: HandSpec
@@ -59,6 +69,7 @@ class Inputs:
     backend: str = "native"
     threads: int | None = None
     scene: SceneConfig | None = None
+    mass: float | None = None
 
 
 def resolve_source(source: str | None = None) -> str:
@@ -107,6 +118,7 @@ def check_inputs(
     overrides: Sequence[str] = (),
     backend: str = "auto",
     threads: int | None = None,
+    mass: float | None = None,
 ) -> Inputs:
     """Check every input of `generate` (cheap: no mesh processing, no compile).
 
@@ -121,6 +133,7 @@ def check_inputs(
         ``reward.free.*`` (e.g. ``env.episode.grasp_steps=20``; `ControllerChoice.configs`).
       backend: `graspxl_jax.physics.BACKENDS` name; threads: native threads (None: the
         usable cores).
+      mass: the object's mass (kg, at most `MAX_MASS_KG`), or None: the pipeline's.
 
     Raises:
       GraspXLError: (a subclass for) the first bad input.
@@ -146,9 +159,15 @@ def check_inputs(
     if isinstance(num, bool) or not isinstance(num, int) or num < 1:
         raise GraspXLError(f"--num must be an integer >= 1, got {num!r}")
     source = resolve_source(source)
+    if mass is not None:
+        if isinstance(mass, bool) or not isinstance(mass, int | float):
+            raise MeshError(f"--mass must be a number of kg, got {mass!r}")
+        if not 0 < mass <= MAX_MASS_KG:  # NaN fails too
+            raise MeshError(f"--mass must be in (0, {MAX_MASS_KG:g}] kg, got {mass!r}")
+        mass = float(mass)
     cfg, scene = choice.configs(list(overrides))
     return Inputs(
-        spec, choice, source, selector, user, num, int(seed), cfg, backend, threads, scene
+        spec, choice, source, selector, user, num, int(seed), cfg, backend, threads, scene, mass
     )
 
 
@@ -182,7 +201,12 @@ def build(inputs: Inputs, cache_dir=None) -> tuple[ObjectAsset, Simulator]:
     """Prepare the object (in a contained worker), build the scene, batch and controller (no
     compile yet)."""
     try:
-        asset = prepare_contained(inputs.source, graspable=inputs.selector, cache_dir=cache_dir)
+        asset = prepare_contained(
+            inputs.source,
+            None if inputs.mass is None else ObjectConfig(mass=inputs.mass),
+            graspable=inputs.selector,
+            cache_dir=cache_dir,
+        )
     except GraspXLError as e:
         raise MeshError(f"object {inputs.source}: {e}") from None
     env = build_worlds(

@@ -52,6 +52,7 @@ def build_panel(app) -> dict:
         g["upload"] = upload = gui.add_upload_button("Upload a mesh", icon=None)
         g["pieces"] = gui.add_checkbox("show convex pieces", False)
         g["points"] = gui.add_checkbox("show surface samples", False)
+        g["mass"] = gui.add_number("object mass (kg; 0: estimated)", 0.0, min=0.0, step=0.01)
         g["object_info"] = gui.add_markdown("")
 
     with gui.add_folder("Objective"):
@@ -74,7 +75,6 @@ def build_panel(app) -> dict:
         options = controllers(app.limits.policies)
         first = next((k for k, v in options.items() if v == app.choices.policy), SHIPPED_LABEL)
         g["controller"] = gui.add_dropdown("controller", tuple(options), initial_value=first)
-        g["mass"] = gui.add_number("object mass (kg; 0: estimated)", 0.0, min=0.0, step=0.01)
         g["num"] = gui.add_number(
             "objectives K", app.choices.num, min=1, max=app.limits.max_num, step=1
         )

@@ -181,6 +181,13 @@ class ControllerChoice:
         return dict(controller=self.kind)
 
 
+def _terms(policy: Policy) -> str | None:
+    """The note a policy trained on objects with their own terms comes with, or None."""
+    if not policy.terms:
+        return None
+    return f"note: {policy.path} was trained on " + "; ".join(policy.terms)
+
+
 SHIPPED = "shipped"
 """The CLIs' ``--policy`` value of the hand's shipped policy (`shipped`)."""
 
@@ -236,7 +243,9 @@ def build(
         return ControllerChoice(GUIDANCE, hand, resolve_hand(hand))
     if policy is not None:
         loaded = load_policy(policy, hand)
-        return ControllerChoice(POLICY, loaded.hand, resolve_hand(loaded.hand), policy=loaded)
+        return ControllerChoice(
+            POLICY, loaded.hand, resolve_hand(loaded.hand), policy=loaded, warning=_terms(loaded)
+        )
     hand = hand or DEFAULT_HAND
     shipped = shipped_policy_dir(hand)
     if shipped.is_dir() and any(shipped.iterdir()):
@@ -244,7 +253,9 @@ def build(
             loaded = load_policy(shipped, hand)
         except CheckpointError as e:
             raise CheckpointError(f"the shipped policy of {hand!r} is broken: {e}") from None
-        return ControllerChoice(POLICY, loaded.hand, resolve_hand(loaded.hand), policy=loaded)
+        return ControllerChoice(
+            POLICY, loaded.hand, resolve_hand(loaded.hand), policy=loaded, warning=_terms(loaded)
+        )
     warning = (
         f"warning: no shipped policy for hand {hand!r} yet ({shipped} is missing); using the "
         "PD baseline, which does not grasp as a trained policy would (pass --policy DIR)"

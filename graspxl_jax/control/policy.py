@@ -20,6 +20,7 @@ from brax.training.agents.ppo import networks as ppo_networks
 from graspxl_jax.config import env_config, read_config, scene_config
 from graspxl_jax.control.baselines import Controller
 from graspxl_jax.errors import CheckpointError, HandError
+from graspxl_jax.objects import source_terms
 from graspxl_jax.scene.build import SceneConfig
 from graspxl_jax.train import checkpoint as ckpt
 
@@ -54,6 +55,13 @@ class Policy:
         """The sha256 (hex) of its parameters (`graspxl_jax.train.checkpoint.params_digest`):
         whose results an evaluation's resume folder or a dataset holds."""
         return ckpt.params_digest(self.params)
+
+    @property
+    def terms(self) -> list[str]:
+        """Terms beyond Apache-2.0 that its training objects carry (`source_terms` of the run's
+        objects; e.g. non-commercial for the paper's training objects); empty for none."""
+        objects = self.manifest.get("identity", {}).get("objects", [])
+        return source_terms([o.get("source", "") for o in objects])
 
     @property
     def verified(self) -> bool:

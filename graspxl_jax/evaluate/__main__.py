@@ -105,6 +105,8 @@ def run(args) -> dict:
     if args.per_object < 0 or args.max_worlds < 1:
         raise GraspXLError("--per-object must be >= 0 and --max-worlds >= 1")
     choice = controller_of(args)
+    if choice.warning:
+        print(choice.warning, file=sys.stderr)
     cfg, scene = choice.configs(args.set, control.LIFT_STEPS)
     who = choice.describe()
     specs = read_objectives(args.objectives) if args.objectives else []

@@ -17,7 +17,7 @@ from graspxl_jax.objects.parallel import prepare_contained, run_prepare
 from graspxl_jax.objects.physics import mass_properties
 from graspxl_jax.objects.prepare import PrepareResult, prepare, prepare_entry
 from graspxl_jax.objects.procedural import FAMILIES, make_procedural, split_names
-from graspxl_jax.objects.sources import expand_sources
+from graspxl_jax.objects.sources import expand_sources, source_terms
 from graspxl_jax.objects.worker import WorkerLimits
 
 __all__ = [
@@ -38,6 +38,7 @@ __all__ = [
     "default_cache_dir",
     "evaluate_selector",
     "expand_sources",
+    "source_terms",
     "load_mesh",
     "make_procedural",
     "mass_properties",

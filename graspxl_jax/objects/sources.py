@@ -16,6 +16,23 @@ PYBULLET_DATA_PREFIX = "pybullet_data:"
 """``pybullet_data:<path>``: a file of the pip package pybullet's data (`pybullet_data_path`)."""
 
 
+SOURCE_TERMS = {
+    "graspxl_mixed_train": (
+        "the paper's training objects (graspxl_mixed_train): CC BY-NC 4.0 and PartNet's terms, "
+        "non-commercial use only"
+    ),
+}
+"""Data folders whose objects carry terms beyond the package's Apache-2.0: a folder name (a
+path component of a source) and the terms a policy trained on them inherits."""
+
+
+def source_terms(sources) -> list[str]:
+    """The `SOURCE_TERMS` notes of ``sources`` (source strings, e.g. a run's objects), each
+    once, in `SOURCE_TERMS` order; empty when none applies."""
+    parts = {part for s in sources for part in pathlib.PurePath(str(s)).parts}
+    return [note for folder, note in SOURCE_TERMS.items() if folder in parts]
+
+
 def pybullet_data_path(src: str) -> str:
     """The file that ``pybullet_data:<path>`` names in the installed ``pybullet_data`` package
     (``pip install pybullet``), e.g. ``pybullet_data:random_urdfs/042/042.urdf``.

@@ -24,7 +24,7 @@ from graspxl_jax.env import build_worlds
 from graspxl_jax.env.plan_env import training_env
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
-from graspxl_jax.objects import ObjectAsset, ObjectConfig, expand_sources, run_prepare
+from graspxl_jax.objects import ObjectAsset, ObjectConfig, expand_sources, run_prepare, source_terms
 from graspxl_jax.physics import resolve_backend
 from graspxl_jax.provenance import machine_record
 from graspxl_jax.train import checkpoint as ckpt
@@ -297,7 +297,10 @@ def train(
         checkpoints=[ckpt.chunk_dir(run_dir, c.end).name for c in chunks[:done]],
         steps_done=chunks[done - 1].end if done else 0,
         versions=ckpt.versions(),
+        terms=source_terms([s for s, _ in objects]),  # what the policy inherits beyond Apache-2.0
     )
+    for note in manifest["terms"]:
+        print(f"note: this run trains on {note}; its policy inherits those terms", file=sys.stderr)
     ckpt.write_json_atomic(manifest_path, manifest)
     if done == len(chunks):
         return manifest

@@ -9,8 +9,9 @@ and its guidance alone on the validation and the test split, with 95 % confidenc
 ``objects/test.txt``), 4 objectives per object, seed 0, the native backend on one thread.
 Finished files are kept, and each evaluation keeps its finished batches (``--resume-dir``), so
 an interrupted run goes on where it stopped. ``table`` prints the markdown table of
-docs/evaluation.md: success rate with its 95 % interval, the objective errors, the share of
-"dropped" trials.
+docs/evaluation.md: success rate with its 95 % interval, the objective errors over all trials
+(as issue 47's bar counts them), the share of "dropped" trials. The evaluations' batch folders
+(``batches/``, for resuming) are not committed.
 
 The interval is a cluster bootstrap over objects (2000 resamples of the split's objects with
 replacement, each taking all its trials; the 2.5th and 97.5th percentiles of the success rate):
@@ -88,8 +89,8 @@ def row(path: pathlib.Path) -> dict:
         success=float(success.mean()),
         low=low,
         high=high,
-        midpoint_cm=overall["successful"]["midpoint_error_cm"],
-        heading_rad=overall["successful"]["heading_error_rad"],
+        midpoint_cm=overall["all"]["midpoint_error_cm"],
+        heading_rad=overall["all"]["heading_error_rad"],
         dropped=outcomes.get("dropped", 0) / len(trials),
         seconds=d.get("seconds"),
     )

@@ -215,6 +215,7 @@ STEP_FIELDS = (
     "slip",  # its norm
     "vz_rel",  # object COM z velocity minus the wrist's (m/s)
     "obj_vz",  # object COM z velocity (m/s)
+    "hand_fz_last",  # hand_fz of the last substep alone (what the env's readout sees)
     "finger_force",  # mean |force| of the finger actuators (N m or N)
     "finger_force_max",  # largest |force| of a finger actuator
 )
@@ -257,7 +258,8 @@ def replay(model, kept_state, kept_warm, kept_ctrl, n_sub, maps, points, hold_en
     Returns:
       ``(steps, fingers, exact)``: `STEP_FIELDS` -> ``(T,)``; ``(T, len(FINGERS), 2)`` contact
       count and normal force per finger; ``(T,)`` bool, the replayed step's end state equal
-      to the kept one bit for bit.
+      to the kept one bit for bit. Contact counts and forces are means over the substeps;
+      kinematics and actuator forces are the last substep's.
     """
     import mujoco
 
@@ -281,55 +283,56 @@ def replay(model, kept_state, kept_warm, kept_ctrl, n_sub, maps, points, hold_en
         mujoco.mj_setState(model, d, kept_state[t].view(np.float64), full)
         d.qacc_warmstart[:] = kept_warm[t].view(np.float64)
         d.ctrl[:] = kept_ctrl[t + 1]
+        acc = dict(n=0, n_edge=0, n_tip=0, fn=0.0, ft=0.0, hand_fz=0.0, table_fz=0.0)
+        margins, weights, cz = [], [], []
         for _ in range(n_sub):
             mujoco.mj_step(model, d)
+            steps["hand_fz_last"][t] = 0.0
+            # The substep's forward pass: its kinematics and contacts (the readout's are the
+            # last substep's; forces alternate between substeps, so all are averaged).
+            com = d.xipos[obj].copy()
+            tips = d.site_xpos[maps["tip_sites"]]
+            for i in range(d.ncon):
+                c = d.contact[i]
+                g1, g2 = int(c.geom1), int(c.geom2)
+                o1, o2 = maps["geom_object"][g1], maps["geom_object"][g2]
+                if not (o1 or o2):
+                    continue
+                mujoco.mj_contactForce(model, d, i, force6)
+                world_f = c.frame.reshape(3, 3).T @ force6[:3]  # on geom2 (normal: 1 -> 2)
+                on_object = world_f if o2 else -world_f
+                other = g1 if o2 else g2
+                if other == maps["table_geom"]:
+                    acc["table_fz"] += on_object[2] / n_sub
+                    continue
+                f = maps["geom_finger"][other]
+                if f < 0 or force6[0] <= 0:
+                    continue
+                mg = cone_margin(force6[0], force6[1:3], c.friction[0], maps["pyramidal"])
+                acc["n"] += 1 / n_sub
+                acc["n_edge"] += bool(mg < EDGE) / n_sub
+                acc["fn"] += force6[0] / n_sub
+                acc["ft"] += float(np.linalg.norm(force6[1:3])) / n_sub
+                acc["hand_fz"] += on_object[2] / n_sub
+                steps["hand_fz_last"][t] += on_object[2]
+                margins.append(mg)
+                weights.append(force6[0])
+                cz.append(c.pos[2] - com[2])
+                near = np.min(np.linalg.norm(tips - c.pos, axis=1)) < TIP_RADIUS
+                acc["n_tip"] += near / n_sub
+                fingers[t, f] += (1 / n_sub, force6[0] / n_sub)
         after = np.empty(mujoco.mj_stateSize(model, full))
         mujoco.mj_getState(model, d, after, full)
         exact[t] = np.array_equal(after.view(np.uint32), kept_state[t + 1])
-        # Kinematics and contacts below are the last substep's forward pass (the readout's).
-        com = d.xipos[obj].copy()
         if start_z is None:
             start_z, wrist_z0 = com[2], d.xpos[wrist][2]
         steps["lift"][t] = com[2] - start_z
         steps["wrist_rise"][t] = d.xpos[wrist][2] - wrist_z0
         world_pts = points @ d.xmat[obj].reshape(3, 3).T + d.xpos[obj]
         half_z = 0.5 * (world_pts[:, 2].max() - world_pts[:, 2].min())
-        tips = d.site_xpos[maps["tip_sites"]]
-        n = n_edge = n_tip = 0
-        fn_sum = ft_sum = hand_fz = table_fz = 0.0
-        margins, weights, cz = [], [], []
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            mujoco.mj_contactForce(model, d, i, force6)
-            frame = c.frame.reshape(3, 3)
-            world_f = frame.T @ force6[:3]  # on geom2 (the normal points from geom1 to 2)
-            o1, o2 = maps["geom_object"][g1], maps["geom_object"][g2]
-            if not (o1 or o2):
-                continue
-            on_object = world_f if o2 else -world_f
-            other = g1 if o2 else g2
-            if other == maps["table_geom"]:
-                table_fz += on_object[2]
-                continue
-            f = maps["geom_finger"][other]
-            if f < 0 or force6[0] <= 0:
-                continue
-            mg = cone_margin(force6[0], force6[1:3], c.friction[0], maps["pyramidal"])
-            n += 1
-            n_edge += bool(mg < EDGE)
-            fn_sum += force6[0]
-            ft_sum += float(np.linalg.norm(force6[1:3]))
-            hand_fz += on_object[2]
-            margins.append(mg)
-            weights.append(force6[0])
-            cz.append(c.pos[2] - com[2])
-            n_tip += bool(np.min(np.linalg.norm(tips - c.pos, axis=1)) < TIP_RADIUS)
-            fingers[t, f] += (1, force6[0])
-        steps["n"][t], steps["n_edge"][t], steps["n_tip"][t] = n, n_edge, n_tip
-        steps["fn"][t], steps["ft"][t] = fn_sum, ft_sum
-        steps["hand_fz"][t], steps["table_fz"][t] = hand_fz, table_fz
-        if n:
+        for key, value in acc.items():
+            steps[key][t] = value
+        if margins:
             w = np.asarray(weights)
             steps["margin_min"][t] = np.min(margins)
             steps["margin_wmean"][t] = float(np.dot(w, margins) / w.sum())
@@ -525,6 +528,10 @@ def report(out: pathlib.Path, img: pathlib.Path) -> None:
         # The force the object needs: m (g + a_z), a_z from its velocity (10 ms steps).
         acc = np.gradient(z["obj_vz"], 0.01, axis=1)
         need = np.array([r["mass"] for r in table])[:, None] * (GRAVITY + acc)
+        if "hand_fz_last" in z:
+            last = z["hand_fz_last"] / np.where(np.abs(need) > 1e-6, need, np.nan)
+            W["pre_fz_last_need"] = _window(last, lo, hi)
+            W["hold_fz_last_w"] = _window(z["hand_fz_last"], hold_lo, hold_hi) / weight
         W["pre_fz_need"] = _window(z["hand_fz"] / np.where(np.abs(need) > 1e-6, need, np.nan),
                                    lo, hi)  # fmt: skip
         for key in ("n", "n_edge", "fn", "ft", "n_tip", "sat_force", "sat_ctrl", "track_err",
@@ -599,6 +606,8 @@ def report(out: pathlib.Path, img: pathlib.Path) -> None:
         ("hand f_z / weight hold", "hold_fz_w"),
         ("hand f_z / weight pre", "pre_fz_w"),
         ("hand f_z / m(g + a) pre", "pre_fz_need"),
+        ("its last substep alone", "pre_fz_last_need"),
+        ("hand f_z / weight hold, last substep", "hold_fz_last_w"),
         ("tip contacts hold", "hold_tip_frac"),
         ("centroid z / half height hold", "hold_centroid"),
         ("force-limited at limit hold", "hold_sat_force"),
@@ -619,6 +628,8 @@ def report(out: pathlib.Path, img: pathlib.Path) -> None:
         cells = []
         for n in names:
             s, z, drop, succ, loss, W, _ = agg[n]
+            if key not in W and key != "loss_step":
+                W[key] = np.full(len(loss), np.nan)
             v = loss.astype(float) if key == "loss_step" else np.asarray(W[key], float)
             if key in ("loss_lift", "loss_rise", "max_lift", "gyration", "max_extent",
                        "min_extent"):  # fmt: skip

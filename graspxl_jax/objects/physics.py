@@ -155,6 +155,18 @@ def union_of_pieces(pieces: list[np.ndarray]) -> trimesh.Trimesh:
     return trimesh.Trimesh(np.concatenate(pieces)).convex_hull
 
 
+def principal(tensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(moments, quat)``: the principal moments ``(3,)`` (negative round-off clipped to 0) of
+    an inertia ``tensor`` ``(3, 3)`` and the w,x,y,z quaternion of its principal axes (a right
+    handed frame)."""
+    moments, axes = np.linalg.eigh(tensor)
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.flatten())
+    return np.maximum(moments, 0.0), quat
+
+
 def mass_properties(solid: trimesh.Trimesh, density: float, method: str) -> MassProperties:
     """Mass, centre of mass and principal inertia of a closed solid of uniform ``density``.
 
@@ -164,16 +176,11 @@ def mass_properties(solid: trimesh.Trimesh, density: float, method: str) -> Mass
       method: label stored in the result.
     """
     volume = float(solid.volume)
-    tensor = density * np.asarray(solid.moment_inertia, np.float64)  # about the COM
-    moments, axes = np.linalg.eigh(tensor)
-    if np.linalg.det(axes) < 0:
-        axes[:, 2] *= -1
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, axes.flatten())
+    moments, quat = principal(density * np.asarray(solid.moment_inertia, np.float64))
     return MassProperties(
         mass=density * volume,
         com=np.asarray(solid.center_mass, np.float64),
-        inertia=np.maximum(moments, 0.0),
+        inertia=moments,
         inertia_quat=quat,
         volume=volume,
         method=method,
@@ -242,16 +249,11 @@ def _sheet(surface: trimesh.Trimesh, mass: float, volume: float, method: str):
     total = tri.sum(axis=1)
     second = np.einsum("m,mij->ij", area, corners + np.einsum("mi,mj->mij", total, total)) / 12
     second *= mass / area.sum()  # the second moment about the centre of mass
-    tensor = np.trace(second) * np.eye(3) - second
-    moments, axes = np.linalg.eigh(tensor)
-    if np.linalg.det(axes) < 0:
-        axes[:, 2] *= -1
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, axes.flatten())
+    moments, quat = principal(np.trace(second) * np.eye(3) - second)
     return MassProperties(
         mass=mass,
         com=com,
-        inertia=np.maximum(moments, 0.0),
+        inertia=moments,
         inertia_quat=quat,
         volume=volume,
         method=method,

@@ -265,7 +265,7 @@ def test_the_whole_flat_env_config_migrates(phase):
     every key covered."""
     grouped = default_config(phase).to_dict()
     flat = _flat(grouped)
-    assert set(flat) == set(FLAT_KEYS) | {"phase", "reward", "objective", "plan"}
+    assert set(flat) == set(FLAT_KEYS) | {"phase", "reward", "objective", "plan", "randomize"}
     assert flat["guidance"] is True and set(flat["reward"]) == {"scales"}
     assert read_env_config(flat).to_dict() == grouped
 

@@ -21,7 +21,7 @@ from ml_collections import config_dict
 from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config
 from graspxl_jax.scene.build import SceneConfig
 
-VERSION = 1
+VERSION = 2
 """The run config's layout version, stored with every config (``version``); a stored config
 of an older one is brought up to it by `graspxl_jax.config.stored.MIGRATIONS`."""
 

@@ -71,6 +71,21 @@ _V0_ENV_VALUES = {
 # Version 0's network keys of that kind: no observation clip, Brax's policy init.
 _V0_NETWORK_VALUES = {"obs_clip": 0.0, "policy_output_scale": 1.0}
 
+# Version 1's scene physics (issue 46's A/B, docs/physics_ab.md): the settings that version 2
+# added or whose default it changed, at their version-1 value, for configs and scene settings
+# stored before it (a key they hold stays as stored).
+V1_SCENE_VALUES = {
+    "cone": "pyramidal",
+    "object_condim": 3,
+    "object_torsional": 0.005,
+    "hand_solref": (),
+    "hand_solimp": (),
+    "finger_gain": 1.0,
+}
+
+# Version 1's env keys whose default version 2 changed, at their version-1 value.
+V1_ENV_VALUES: dict[str, object] = {}
+
 
 def _grouped(env: dict) -> dict:
     """``env`` with each key of the flat layout (`FLAT_KEYS`) moved to its group, every other
@@ -126,7 +141,31 @@ def _run_v0(data: dict) -> dict:
     return data
 
 
-MIGRATIONS = ((_run_v0, _env_v0),)
+def _env_v1(env: dict) -> dict:
+    """Version 1 -> 2 of an env section: `V1_ENV_VALUES` where missing."""
+    for key, value in V1_ENV_VALUES.items():
+        group, leaf = key.split(".")
+        env.setdefault(group, {}).setdefault(leaf, value)
+    return env
+
+
+def _scene_v1(scene: dict) -> dict:
+    """Version 1 -> 2 of scene settings: `V1_SCENE_VALUES` where missing."""
+    for key, value in V1_SCENE_VALUES.items():
+        scene.setdefault(key, value)
+    return scene
+
+
+def _run_v1(data: dict) -> dict:
+    """Version 1 -> 2 of a run config: its env section as `_env_v1`, its scene section (made
+    where it has none: a run stored before the scene was a section ran the version-1
+    defaults) as `_scene_v1`."""
+    data["env"] = _env_v1(data.get("env", {}))
+    data["scene"] = _scene_v1(data.get("scene", {}))
+    return data
+
+
+MIGRATIONS = ((_run_v0, _env_v0), (_run_v1, _env_v1))
 """``MIGRATIONS[v]``: ``(run, env)``, the functions that take a stored run config and a stored
 env config of version v to v + 1 (plain dicts, changed in place or returned)."""
 
@@ -195,9 +234,11 @@ def read_scene(data: dict, n_pieces: int = SceneConfig.n_pieces) -> SceneConfig:
     if not isinstance(data, dict):
         raise CheckpointError(f"stored scene settings are a JSON object, got {type(data).__name__}")
     data = _tuples(data)
-    version = data.pop("version", 0)  # no migration yet: version 0 is version 1's layout
+    version = data.pop("version", 0)  # version 0 is version 1's layout
     if not isinstance(version, int) or not 0 <= version <= VERSION:
         raise CheckpointError(f"the stored scene settings have version {version!r}")
+    if version < 2:
+        data = _scene_v1(data)
     unknown = sorted(set(data) - set(scene_settings(SceneConfig())))
     if unknown:
         raise CheckpointError(f"the stored scene settings have keys this version lacks: {unknown}")

@@ -27,7 +27,7 @@ import numpy as np
 from mujoco import mjx
 
 from graspxl_jax.errors import SceneError
-from graspxl_jax.hands.spec import WRIST_BODY, HandSpec, mount_on_wrist
+from graspxl_jax.hands.spec import WRIST_BODY, WRIST_JOINTS, HandSpec, mount_on_wrist
 from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.scene.index import (
     OBJECT_BODY,
@@ -78,6 +78,16 @@ class SceneConfig:
         ``body_simple``, ``dof_simplenum``) are the same for every object (see `docs/design.md`).
         Both sit just above MuJoCo's tolerances (~1e-6 m, ~1e-5 rad) and far below the physics.
       unused_offset: distance (m) below the object frame at which unused slots sit.
+      object_condim: contact dimensionality of the object pieces (3: sliding friction; 4: and
+        torsional; 6: and rolling). A contact takes the larger of its two geoms' (MuJoCo's
+        rule), so it sets every hand-object and object-table contact.
+      object_torsional: torsional friction (m) of the object pieces (used with condim >= 4;
+        the larger of a contact's two geoms' applies).
+      hand_solref, hand_solimp: ``solref`` (2) and ``solimp`` (5) of every colliding hand geom;
+        ``()``: the hand's own. A contact mixes its two geoms' (``solmix``, equal by default:
+        the mean).
+      finger_gain: factor on the hand's own position actuators' stiffness (kp) and on their
+        force limits where they have them (the wrist's 6 stay as `HandSpec` says).
     """
 
     n_pieces: int = 8
@@ -97,6 +107,11 @@ class SceneConfig:
     frame_offset_pos: float = 1e-5
     frame_offset_rot: float = 1e-4
     unused_offset: float = 10.0
+    object_condim: int = 3
+    object_torsional: float = 0.005
+    hand_solref: tuple[float, ...] = ()
+    hand_solimp: tuple[float, ...] = ()
+    finger_gain: float = 1.0
 
     def __post_init__(self):
         if self.n_pieces < 1 or self.max_hull_vertices < 4:
@@ -109,6 +124,18 @@ class SceneConfig:
             raise SceneError(f"timestep must be > 0, got {self.timestep}")
         if self.iterations is not None and self.iterations < 1:
             raise SceneError(f"iterations must be >= 1 or None, got {self.iterations}")
+        if self.object_condim not in (1, 3, 4, 6):
+            raise SceneError(f"object_condim must be 1, 3, 4 or 6, got {self.object_condim}")
+        if len(self.hand_solref) not in (0, 2) or len(self.hand_solimp) not in (0, 5):
+            raise SceneError(
+                "hand_solref takes 2 values and hand_solimp 5 (or none: the hand's own), got "
+                f"{self.hand_solref} and {self.hand_solimp}"
+            )
+        if self.finger_gain <= 0 or self.object_torsional < 0:
+            raise SceneError(
+                f"finger_gain must be > 0 and object_torsional >= 0, got {self.finger_gain} "
+                f"and {self.object_torsional}"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,7 +188,8 @@ def build_scene(
         mass or inertia), or a hand name cannot be resolved, or MuJoCo refuses the model.
     """
     spec = mount_on_wrist(bare, hand)
-    _set_hand_bits(spec)
+    _set_hand_bits(spec, config)
+    _scale_finger_gains(spec, config.finger_gain)
     opt = spec.option
     opt.timestep = config.timestep
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -200,17 +228,41 @@ def build_scene(
             meshname=piece_name(i),
             contype=OBJECT_BIT,
             conaffinity=HAND_BIT | TABLE_BIT,
-            condim=3,
+            condim=config.object_condim,
         )
     return _compile(hand, config, spec, asset)
 
 
-def _set_hand_bits(spec: mujoco.MjSpec) -> None:
-    """Give every colliding hand geom the hand's contact bits (visual geoms stay off)."""
+def _set_hand_bits(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """Give every colliding hand geom the hand's contact bits (visual geoms stay off) and
+    ``config``'s hand ``solref`` / ``solimp`` where it sets them."""
     for g in spec.body(WRIST_BODY).find_all(mujoco.mjtObj.mjOBJ_GEOM):
         if g.contype or g.conaffinity:
             g.contype = HAND_BIT
             g.conaffinity = OBJECT_BIT | TABLE_BIT
+            if config.hand_solref:
+                g.solref = list(config.hand_solref)
+            if config.hand_solimp:
+                g.solimp = list(config.hand_solimp)
+
+
+def _scale_finger_gains(spec: mujoco.MjSpec, factor: float) -> None:
+    """Scale the hand's own position actuators' kp (``gainprm[0]``, ``biasprm[1]``) and force
+    limits by ``factor``; the wrist's actuators (``mount_on_wrist``'s first 6) stay."""
+    if factor == 1.0:
+        return
+    for act in list(spec.actuators)[len(WRIST_JOINTS) :]:
+        if (
+            act.gaintype != mujoco.mjtGain.mjGAIN_FIXED
+            or act.biastype != mujoco.mjtBias.mjBIAS_AFFINE
+        ):
+            continue
+        gain, bias = np.array(act.gainprm), np.array(act.biasprm)
+        gain[0] *= factor
+        bias[1] *= factor
+        act.gainprm, act.biasprm = gain, bias
+        if act.forcelimited != mujoco.mjtLimited.mjLIMITED_FALSE:
+            act.forcerange = factor * np.asarray(act.forcerange)
 
 
 def _check_asset(asset: ObjectAsset, config: SceneConfig) -> None:
@@ -268,7 +320,7 @@ def _fill_object(spec: mujoco.MjSpec, asset: ObjectAsset | None, config: SceneCo
         mesh.uservert = np.asarray(pieces[i] if used else _UNUSED_HULL, np.float64).ravel()
         geom.pos = offset if used else np.array([0.0, 0.0, -config.unused_offset])
         geom.quat = geom_turn
-        geom.friction = [friction, 0.005, 0.0001]
+        geom.friction = [friction, config.object_torsional, 0.0001]
         geom.rgba = [0.3, 0.5, 0.8, 1.0] if used else [0.0, 0.0, 0.0, 0.0]
 
 

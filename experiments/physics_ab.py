@@ -1,0 +1,229 @@
+"""A/B of the physics on the validation split (issue 46, item 2): each change alone, then the
+best combination, for the PD baseline, guidance alone and the shipped policies (unchanged), on
+MANO and Shadow; and each variant's cost in native steps per second.
+
+    python experiments/physics_ab.py run experiments/physics_ab [--variants base condim4 ...]
+    python experiments/physics_ab.py bench experiments/physics_ab [--variants ...]
+    python experiments/physics_ab.py table experiments/physics_ab
+
+``run`` writes one ``python -m graspxl_jax.evaluate --json`` file per variant, hand and
+controller (``<variant>/<hand>-<controller>.json``): ``objects/validation.txt``, `PER_OBJECT`
+objectives per object, seed 0 (the same objectives for every variant: a paired comparison), the
+native backend on one thread, the variant's ``--set`` overrides. A shipped policy is evaluated
+with its stored run config (its physics) and the variant's overrides on top. Finished files are
+kept (an interrupted run goes on where it stopped). ``bench`` times the variant's env (phase
+``free``, native, one thread, a small batch) into ``<variant>/bench-mano.json``. ``table`` prints
+docs/physics_ab.md's table: success with its object-bootstrap 95 % interval
+(`split_baselines.object_bootstrap`), its change from ``base``, dropped and not held.
+
+The ``mass_paper`` variant approximates the objects pipeline's ``mass_rule="paper"`` without
+decomposing the 108 objects again (coacd, hours on one core): an object whose mass came from
+the rule (``meta.mass_from == "rule"``) gets 980 kg/m^3 x its solid's volume
+(``meta.volume_m3``), its inertia scaled by the same factor (the shell's distribution kept);
+an object whose mass its source states keeps it (the paper rule keeps it too).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from split_baselines import CONTROLLERS, object_bootstrap  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+HANDS = ("mano", "shadow")
+PER_OBJECT, SEED = 4, 0
+MASS_PAPER = "mass_paper"
+SHADOW_SOLREF = [
+    "scene.hand_solref=(0.005, 1.0)",
+    "scene.hand_solimp=(0.5, 0.99, 0.0001, 0.5, 2.0)",
+]
+VARIANTS = {
+    "base": [],
+    "condim4": ["scene.object_condim=4", "scene.object_torsional=0.02"],
+    "elliptic": ["scene.cone=elliptic"],
+    "squeeze": ["env.guidance.closure=1.0"],
+    "solref": SHADOW_SOLREF,
+    "gain2": ["scene.finger_gain=2.0"],
+    MASS_PAPER: [],
+    "friction1": ["scene.object_friction=1.0"],
+}
+"""Variant name -> its ``--set`` overrides (`MASS_PAPER`: the approximate paper masses)."""
+
+
+def _combined(names: list[str]) -> list[str]:
+    return [item for n in names for item in VARIANTS[n]]
+
+
+def evaluate_cmd(variant: str, hand: str, controller: str, out: pathlib.Path) -> list[str]:
+    sets = VARIANTS[variant] if variant in VARIANTS else _combined(variant.split("+"))
+    mass = variant == MASS_PAPER or MASS_PAPER in variant.split("+")
+    head = [__file__, "_paper_mass"] if mass else ["-m", "graspxl_jax.evaluate"]
+    target = out / variant / f"{hand}-{controller}.json"
+    return [
+        sys.executable, *head, *CONTROLLERS[controller],
+        "--hand", hand, "--objects", str(ROOT / "objects" / "validation.txt"),
+        "--per-object", str(PER_OBJECT), "--seed", str(SEED),
+        "--backend", "native", "--threads", "1", "--no-progress",
+        "--resume-dir", str(out / "batches" / variant / target.stem),
+        "--json", str(target),
+        *(["--set", *sets] if sets else []),
+    ]  # fmt: skip
+
+
+def run(out: pathlib.Path, variants, hands=HANDS, controllers=tuple(CONTROLLERS)) -> None:
+    """Evaluate every (variant, hand, controller) not finished in ``out``."""
+    for variant in variants:
+        (out / variant).mkdir(parents=True, exist_ok=True)
+        for hand in hands:
+            for name in controllers:
+                target = out / variant / f"{hand}-{name}.json"
+                if target.exists():
+                    continue
+                cmd = evaluate_cmd(variant, hand, name, out)
+                print(f"{variant}/{target.name}: {' '.join(cmd[1:])}", flush=True)
+                with open(target.with_suffix(".log"), "w") as log:
+                    subprocess.run(cmd, check=True, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+
+
+def bench(out: pathlib.Path, variants, hand: str = "mano") -> None:
+    """Native steps per second of each variant's env (phase free, one thread, batch 16)."""
+    for variant in variants:
+        sets = VARIANTS[variant] if variant in VARIANTS else _combined(variant.split("+"))
+        target = out / variant / f"bench-{hand}.json"
+        if target.exists():
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        cmd = [
+            sys.executable, "-m", "graspxl_jax.bench", "env", "--backend", "native",
+            "--threads", "1", "--hand", hand, "--phase", "free", "--objects", "8",
+            "--batch", "16", "--steps", "60", "--repeats", "3", "--json",
+            *(["--set", *sets] if sets else []),
+        ]  # fmt: skip
+        print(f"{variant}: bench", flush=True)
+        done = subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True, text=True)
+        lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+        target.write_text(lines[-1] + "\n")
+
+
+def _paper_mass(argv: list[str]) -> int:
+    """``python -m graspxl_jax.evaluate`` with the approximate paper masses (module doc)."""
+    from graspxl_jax.evaluate import __main__ as cli
+    from graspxl_jax.evaluate import data
+    from graspxl_jax.objects.config import PAPER_DENSITY
+
+    prepare = data.prepare_objects
+
+    def heavier(*args, **kwargs):
+        ok, dropped = prepare(*args, **kwargs)
+        out = []
+        for source, asset in ok:
+            meta = asset.meta
+            if meta.get("mass_from") == "rule" and meta.get("volume_m3"):
+                mass = PAPER_DENSITY * float(meta["volume_m3"])
+                k = mass / asset.mass
+                asset = dataclasses.replace(asset, mass=mass, inertia=k * np.asarray(asset.inertia))
+            out.append((source, asset))
+        return out, dropped
+
+    data.prepare_objects = heavier
+    return cli.main(argv)
+
+
+def row(path: pathlib.Path) -> dict:
+    d = json.loads(path.read_text())
+    trials = d["trials"]
+    success = np.array([t["success"] for t in trials])
+    objects = np.array([t["object"] for t in trials])
+    low, high = object_bootstrap(success, objects)
+    outcomes = d["overall"]["outcomes"]
+    n = len(trials)
+    return dict(
+        trials=n,
+        success=float(success.mean()),
+        low=low,
+        high=high,
+        dropped=outcomes.get("dropped", 0) / n,
+        not_held=outcomes.get("not held", outcomes.get("not_held", 0)) / n,
+        outcomes=outcomes,
+    )
+
+
+def _sort_key(name: str):
+    return (
+        name != "base",
+        name not in VARIANTS,
+        list(VARIANTS).index(name) if name in VARIANTS else 0,
+    )
+
+
+def table(folder: pathlib.Path) -> str:
+    """The markdown table of every variant folder in ``folder`` (``base`` first): per hand and
+    controller the success rate (its change from ``base`` in points) [95 % interval], dropped
+    and not held; and the variant's native physics steps per second."""
+    names = sorted(
+        (p.name for p in folder.iterdir() if p.is_dir() and p.name != "batches"), key=_sort_key
+    )
+    cols = [(h, c) for h in HANDS for c in ("pd", "guidance", "shipped")]
+    lines = [
+        "| variant | " + " | ".join(f"{h} {c}" for h, c in cols) + " | steps/s |",
+        "|---|" + "---|" * (len(cols) + 1),
+    ]
+    base = {}
+    for name in names:
+        cells = []
+        for h, c in cols:
+            path = folder / name / f"{h}-{c}.json"
+            if not path.exists():
+                cells.append("")
+                continue
+            r = row(path)
+            if name == "base":
+                base[h, c] = r["success"]
+            delta = r["success"] - base[h, c] if (h, c) in base and name != "base" else None
+            cells.append(
+                f"{100 * r['success']:.1f}"
+                + (f" ({100 * delta:+.1f})" if delta is not None else "")
+                + f" [{100 * r['low']:.0f}-{100 * r['high']:.0f}]"
+                + f" {100 * r['dropped']:.0f} / {100 * r['not_held']:.0f}"
+            )
+        bench_file = folder / name / "bench-mano.json"
+        sps = json.loads(bench_file.read_text()) if bench_file.exists() else {}
+        rate = sps.get("physics_steps_per_s")
+        cells.append(f"{rate:.0f}" if rate else "")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "_paper_mass":
+        return _paper_mass(argv[1:])
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    for name in ("run", "bench"):
+        r = sub.add_parser(name)
+        r.add_argument("out", type=pathlib.Path)
+        r.add_argument("--variants", nargs="+", default=list(VARIANTS))
+        r.add_argument("--hands", nargs="+", default=HANDS, choices=HANDS)
+    t = sub.add_parser("table")
+    t.add_argument("folder", type=pathlib.Path)
+    args = p.parse_args(argv)
+    if args.command == "run":
+        run(args.out, args.variants, args.hands)
+    elif args.command == "bench":
+        bench(args.out, args.variants)
+    else:
+        print(table(args.folder))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -39,7 +39,8 @@ from split_baselines import CONTROLLERS, object_bootstrap  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HANDS = ("mano", "shadow")
-PER_OBJECT, SEED = 4, 0
+TABLE_HANDS = ("mano", "shadow", "faive")  # faive: its base from experiments/split_baselines.py
+BASE_PER_OBJECT, PER_OBJECT, SEED = 4, 2, 0
 MASS_PAPER = "mass_paper"
 SHADOW_SOLREF = [
     "scene.hand_solref=(0.005, 1.0)",
@@ -49,28 +50,59 @@ VARIANTS = {
     "base": [],
     "condim4": ["scene.object_condim=4", "scene.object_torsional=0.02"],
     "elliptic": ["scene.cone=elliptic"],
+    "elliptic_it16": ["scene.cone=elliptic", "scene.iterations=16"],
     "squeeze": ["env.guidance.closure=1.0"],
     "solref": SHADOW_SOLREF,
     "gain2": ["scene.finger_gain=2.0"],
     MASS_PAPER: [],
     "friction1": ["scene.object_friction=1.0"],
+    "gain3": ["scene.finger_gain=3.0"],
+    "gain1.5": ["scene.finger_gain=1.5"],
+    "winner": [],
 }
-"""Variant name -> its ``--set`` overrides (`MASS_PAPER`: the approximate paper masses)."""
+"""Variant name -> its ``--set`` overrides (`MASS_PAPER`: the approximate paper masses).
+``winner``: none, run after the winner became the default (Shadow's ``finger_gain`` 2 in its
+run config; a shipped policy keeps its stored physics): its rows must equal ``gain2``'s for
+the baselines and ``base``'s for the shipped policies."""
 
 
 def _combined(names: list[str]) -> list[str]:
     return [item for n in names for item in VARIANTS[n]]
 
 
+SKIP = {("squeeze", "pd"), ("solref", "shadow")}
+"""(variant, controller or hand) pairs that equal ``base`` by construction: the PD baseline
+closes to its own `PDBaseline.closure`, not ``env.guidance.closure``; Shadow's geoms already
+have Menagerie's solref / solimp."""
+
+
+def objectives_file(out: pathlib.Path, hand: str) -> pathlib.Path:
+    """``out/objectives-<hand>.json``: the first `PER_OBJECT` of ``base``'s objectives of each
+    object (its PD file's; every controller of a hand has the same), for the variants."""
+    target = out / f"objectives-{hand}.json"
+    if not target.exists():
+        base = json.loads((out / "base" / f"{hand}-pd.json").read_text())
+        seen: dict[str, int] = {}
+        keep = []
+        for o in base["objectives"]:
+            seen[o["object"]] = seen.get(o["object"], 0) + 1
+            if seen[o["object"]] <= PER_OBJECT:
+                keep.append(o)
+        target.write_text(json.dumps({"objectives": keep}, indent=1) + "\n")
+    return target
+
+
 def evaluate_cmd(variant: str, hand: str, controller: str, out: pathlib.Path) -> list[str]:
     sets = VARIANTS[variant] if variant in VARIANTS else _combined(variant.split("+"))
+    per_object = BASE_PER_OBJECT if variant == "base" else PER_OBJECT
+    chosen = [] if variant == "base" else ["--objectives", str(objectives_file(out, hand))]
     mass = variant == MASS_PAPER or MASS_PAPER in variant.split("+")
     head = [__file__, "_paper_mass"] if mass else ["-m", "graspxl_jax.evaluate"]
     target = out / variant / f"{hand}-{controller}.json"
     return [
         sys.executable, *head, *CONTROLLERS[controller],
         "--hand", hand, "--objects", str(ROOT / "objects" / "validation.txt"),
-        "--per-object", str(PER_OBJECT), "--seed", str(SEED),
+        "--per-object", str(per_object), *chosen, "--seed", str(SEED),
         "--backend", "native", "--threads", "1", "--no-progress",
         "--resume-dir", str(out / "batches" / variant / target.stem),
         "--json", str(target),
@@ -85,7 +117,7 @@ def run(out: pathlib.Path, variants, hands=HANDS, controllers=tuple(CONTROLLERS)
         for hand in hands:
             for name in controllers:
                 target = out / variant / f"{hand}-{name}.json"
-                if target.exists():
+                if target.exists() or {(variant, name), (variant, hand)} & SKIP:
                     continue
                 cmd = evaluate_cmd(variant, hand, name, out)
                 print(f"{variant}/{target.name}: {' '.join(cmd[1:])}", flush=True)
@@ -104,7 +136,7 @@ def bench(out: pathlib.Path, variants, hand: str = "mano") -> None:
         cmd = [
             sys.executable, "-m", "graspxl_jax.bench", "env", "--backend", "native",
             "--threads", "1", "--hand", hand, "--phase", "free", "--objects", "8",
-            "--batch", "16", "--steps", "60", "--repeats", "3", "--json",
+            "--batch", "16", "--steps", "120", "--repeats", "3", "--json",
             *(["--set", *sets] if sets else []),
         ]  # fmt: skip
         print(f"{variant}: bench", flush=True)
@@ -137,13 +169,17 @@ def _paper_mass(argv: list[str]) -> int:
     return cli.main(argv)
 
 
-def row(path: pathlib.Path) -> dict:
+def row(path: pathlib.Path, first: int | None = None) -> dict:
+    """One cell's numbers; ``first``: only each object's first trials (``base`` against the
+    variants' `PER_OBJECT`)."""
     d = json.loads(path.read_text())
-    trials = d["trials"]
+    trials = [t for t in d["trials"] if first is None or t["trial"] < first]
     success = np.array([t["success"] for t in trials])
     objects = np.array([t["object"] for t in trials])
     low, high = object_bootstrap(success, objects)
-    outcomes = d["overall"]["outcomes"]
+    outcomes: dict[str, int] = {}
+    for t in trials:
+        outcomes[t["outcome"]] = outcomes.get(t["outcome"], 0) + 1
     n = len(trials)
     return dict(
         trials=n,
@@ -169,22 +205,28 @@ def table(folder: pathlib.Path) -> str:
     controller the success rate (its change from ``base`` in points) [95 % interval], dropped
     and not held; and the variant's native physics steps per second."""
     names = sorted(
-        (p.name for p in folder.iterdir() if p.is_dir() and p.name != "batches"), key=_sort_key
+        (p.name for p in folder.iterdir() if p.is_dir() and p.name not in ("batches", "bench_ab")),
+        key=_sort_key,
     )
-    cols = [(h, c) for h in HANDS for c in ("pd", "guidance", "shipped")]
+    hands = [h for h in TABLE_HANDS if (folder / "base" / f"{h}-pd.json").exists()]
+    cols = [(h, c) for h in hands for c in ("pd", "guidance", "shipped")]
     lines = [
         "| variant | " + " | ".join(f"{h} {c}" for h, c in cols) + " | steps/s |",
         "|---|" + "---|" * (len(cols) + 1),
     ]
     base = {}
-    for name in names:
+    for name in ["base (4 per object)", *names]:
+        folder_name = "base" if name.startswith("base") else name
         cells = []
         for h, c in cols:
-            path = folder / name / f"{h}-{c}.json"
+            path = folder / folder_name / f"{h}-{c}.json"
+            if {(name, c), (name, h)} & SKIP:
+                cells.append("= base")
+                continue
             if not path.exists():
                 cells.append("")
                 continue
-            r = row(path)
+            r = row(path, None if name != "base" else PER_OBJECT)
             if name == "base":
                 base[h, c] = r["success"]
             delta = r["success"] - base[h, c] if (h, c) in base and name != "base" else None
@@ -194,10 +236,10 @@ def table(folder: pathlib.Path) -> str:
                 + f" [{100 * r['low']:.0f}-{100 * r['high']:.0f}]"
                 + f" {100 * r['dropped']:.0f} / {100 * r['not_held']:.0f}"
             )
-        bench_file = folder / name / "bench-mano.json"
+        bench_file = folder / folder_name / "bench-mano.json"
         sps = json.loads(bench_file.read_text()) if bench_file.exists() else {}
         rate = sps.get("physics_steps_per_s")
-        cells.append(f"{rate:.0f}" if rate else "")
+        cells.append(f"{rate:.0f}" if rate and name != "base (4 per object)" else "")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -212,14 +254,15 @@ def main(argv=None) -> int:
         r = sub.add_parser(name)
         r.add_argument("out", type=pathlib.Path)
         r.add_argument("--variants", nargs="+", default=list(VARIANTS))
-        r.add_argument("--hands", nargs="+", default=HANDS, choices=HANDS)
+        r.add_argument("--hands", nargs="+", default=HANDS, choices=TABLE_HANDS)
     t = sub.add_parser("table")
     t.add_argument("folder", type=pathlib.Path)
     args = p.parse_args(argv)
     if args.command == "run":
         run(args.out, args.variants, args.hands)
     elif args.command == "bench":
-        bench(args.out, args.variants)
+        for hand in args.hands:
+            bench(args.out, args.variants, hand)
     else:
         print(table(args.folder))
     return 0

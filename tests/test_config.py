@@ -21,7 +21,7 @@ from graspxl_jax.config import (
     scene_record,
     train_config,
 )
-from graspxl_jax.config.stored import FLAT_KEYS, MIGRATIONS
+from graspxl_jax.config.stored import FLAT_KEYS, MIGRATIONS, V1_ENV_VALUES, V1_SCENE_VALUES
 from graspxl_jax.env import REWARD_SCALES, default_config
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.scene.build import SceneConfig
@@ -342,3 +342,63 @@ def test_every_tracked_manifest_reads_through_the_migrations():
             got = env_config(cfg, manifest["phase"]).to_dict()
             assert got == read_env_config(manifest["env_config"]).to_dict(), name
     assert read > 0
+
+
+def test_version_1_configs_read_back_version_1_physics():
+    """A run config, env config or scene settings stored before version 2 (the shipped
+    policies', every run before issue 46's A/B) reads back at version 1's physics where it
+    lacks a key version 2 added or whose default it changed (`V1_SCENE_VALUES`,
+    `V1_ENV_VALUES`); one of this version at this version's defaults."""
+    stored = _json(train_config("mano").to_dict())
+    stored["version"] = 1
+    for key in V1_SCENE_VALUES:
+        del stored["scene"][key]
+    for key in V1_ENV_VALUES:
+        group, leaf = key.split(".")
+        del stored["env"][group][leaf]
+    old = read_config(stored)
+    assert {k: old.scene[k] for k in V1_SCENE_VALUES} == V1_SCENE_VALUES
+    assert {k: old.env[k.split(".")[0]][k.split(".")[1]] for k in V1_ENV_VALUES} == V1_ENV_VALUES
+    scene = scene_record(SceneConfig())
+    assert read_scene(scene) == SceneConfig()
+    scene["version"] = 1
+    for key in V1_SCENE_VALUES:
+        del scene[key]
+    got = read_scene(scene)
+    assert {k: getattr(got, k) for k in V1_SCENE_VALUES} == V1_SCENE_VALUES
+    env = env_record(default_config("free"))
+    env["version"] = 1
+    for key in V1_ENV_VALUES:
+        group, leaf = key.split(".")
+        del env[group][leaf]
+    old_env = read_env_config(env)
+    assert {k: old_env[k.split(".")[0]][k.split(".")[1]] for k in V1_ENV_VALUES} == V1_ENV_VALUES
+
+
+@pytest.mark.parametrize("hand", ["mano", "shadow", "faive"])
+def test_shipped_policies_keep_the_physics_they_trained_in(hand):
+    """A shipped policy's stored config (version 0) reads back at version 1's physics, so
+    evaluating it without ``--set scene.*`` runs the physics it trained in, not this
+    version's defaults (docs/physics_ab.md)."""
+    manifest = REPO / "graspxl_jax" / "policies" / hand / "graspxl_manifest.json"
+    cfg = read_config(json.loads(manifest.read_text())["identity"]["config"])
+    got = scene_config(cfg)
+    assert {k: getattr(got, k) for k in V1_SCENE_VALUES} == V1_SCENE_VALUES
+    assert {k: cfg.env[k.split(".")[0]][k.split(".")[1]] for k in V1_ENV_VALUES} == V1_ENV_VALUES
+
+
+def test_the_physics_defaults_are_issue_46s_winner():
+    """The scene's physics after issue 46's A/B on the validation split (docs/physics_ab.md):
+    pyramidal cone, condim 3, the hands' own solref / solimp, object friction 3.0, impratio
+    10, closure 0.8, and Shadow's finger actuators at twice Menagerie's kp and force limits
+    (the only change that won: `HAND_OVERRIDES`); MANO and the other hands at their own."""
+    scene = SceneConfig()
+    got = {k: getattr(scene, k) for k in ("cone", "object_friction", "table_friction")}
+    assert got == {"cone": "pyramidal", "object_friction": 3.0, "table_friction": 1.0}
+    assert (scene.object_condim, scene.object_torsional) == (3, 0.005)
+    assert (scene.hand_solref, scene.hand_solimp, scene.finger_gain) == ((), (), 1.0)
+    env = default_config("free")
+    assert (env.physics.impratio, env.guidance.closure) == (10.0, 0.8)
+    gains = {h: train_config(h).scene.finger_gain for h in ("mano", "shadow", "faive")}
+    assert gains == {"mano": 1.0, "shadow": 2.0, "faive": 1.0}
+    assert scene_config(train_config("shadow")).finger_gain == 2.0

@@ -427,6 +427,45 @@ def test_solver_and_bench_overrides(scene):
             scene_config(bench_config("mano", bad), 4)
 
 
+def test_the_ab_knobs_reach_the_model(scene):
+    """Issue 46's physics knobs: ``object_condim`` and ``object_torsional`` on every piece,
+    ``hand_solref`` / ``hand_solimp`` on every colliding hand geom, ``finger_gain`` on the
+    hand's own actuators' kp and force limits but not the wrist's; their defaults leave the
+    model as it was; bad values are refused."""
+    m0 = scene.mj_model
+    cfg = SceneConfig(
+        object_condim=4,
+        object_torsional=0.02,
+        hand_solref=(0.005, 1.0),
+        hand_solimp=(0.5, 0.99, 0.0001, 0.5, 2.0),
+        finger_gain=2.0,
+    )
+    m = build_scene(HAND, HAND.build(), cfg).mj_model
+    pieces = [i for i in range(m.ngeom) if m.geom_contype[i] == OBJECT_BIT]
+    hand = [i for i in range(m.ngeom) if m.geom_contype[i] == HAND_BIT]
+    assert set(m0.geom_condim[pieces]) == {3} and set(m.geom_condim[pieces]) == {4}
+    np.testing.assert_allclose(m0.geom_friction[pieces, 1], 0.005)
+    np.testing.assert_allclose(m.geom_friction[pieces, 1], 0.02)
+    np.testing.assert_allclose(m.geom_solref[hand], [[0.005, 1.0]] * len(hand))
+    np.testing.assert_allclose(m.geom_solimp[hand, :3], [[0.5, 0.99, 0.0001]] * len(hand))
+    np.testing.assert_array_equal(m.geom_solref[pieces], m0.geom_solref[pieces])
+    wrist = slice(0, 6)
+    np.testing.assert_array_equal(m.actuator_gainprm[wrist], m0.actuator_gainprm[wrist])
+    np.testing.assert_allclose(m.actuator_gainprm[6:, 0], 2 * m0.actuator_gainprm[6:, 0])
+    np.testing.assert_allclose(m.actuator_biasprm[6:, 1], 2 * m0.actuator_biasprm[6:, 1])
+    np.testing.assert_allclose(m.actuator_biasprm[6:, 2], m0.actuator_biasprm[6:, 2])  # kv
+    np.testing.assert_allclose(m.actuator_forcerange, 2 * m0.actuator_forcerange)
+    for bad in (
+        dict(object_condim=2),
+        dict(hand_solref=(0.01,)),
+        dict(hand_solimp=(0.9, 0.95)),
+        dict(finger_gain=0.0),
+        dict(object_torsional=-1.0),
+    ):
+        with pytest.raises(SceneError):
+            SceneConfig(**bad)
+
+
 def test_generator_bench_refuses_a_bad_scene_override(capsys):
     from graspxl_jax.bench.generate import main
 

@@ -45,9 +45,13 @@ NULLABLE = {
 starts as None takes any type, so the overrides check these)."""
 
 # Per-hand deviations from the common settings (dotted keys). Hands whose collision geometry
-# is mostly meshes step slower in MJX, so they get fewer parallel worlds per GPU.
+# is mostly meshes step slower in MJX, so they get fewer parallel worlds per GPU. Shadow's
+# finger actuators at twice Menagerie's kp and force limits: issue 46's A/B on the validation
+# split, PD 50.9 -> 59.3 %, guidance 53.2 -> 58.8 %, its shipped policy 69.9 -> 74.5 % (MANO's
+# lost 3 to 8 points at 2; docs/physics_ab.md).
 HAND_OVERRIDES: dict[str, dict[str, object]] = {
     "faive": {"ppo.num_envs": 2048},
+    "shadow": {"scene.finger_gain": 2.0},
 }
 
 # A grasp-plan run (`graspxl_jax.env.plan_env`): one step is one whole episode, so the steps

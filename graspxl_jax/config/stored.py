@@ -72,10 +72,10 @@ _V0_ENV_VALUES = {
 _V0_NETWORK_VALUES = {"obs_clip": 0.0, "policy_output_scale": 1.0}
 
 # Version 1's scene physics (issue 46's A/B, docs/physics_ab.md): the settings that version 2
-# added or whose default it changed, at their version-1 value, for configs and scene settings
-# stored before it (a key they hold stays as stored).
+# added, at their version-1 value, for configs and scene settings stored before it (a key they
+# hold stays as stored). Shadow's run config now sets ``finger_gain`` 2 (`HAND_OVERRIDES`): a
+# Shadow run stored before keeps the 1 it trained with.
 V1_SCENE_VALUES = {
-    "cone": "pyramidal",
     "object_condim": 3,
     "object_torsional": 0.005,
     "hand_solref": (),
@@ -83,7 +83,8 @@ V1_SCENE_VALUES = {
     "finger_gain": 1.0,
 }
 
-# Version 1's env keys whose default version 2 changed, at their version-1 value.
+# Version 1's env keys whose default version 2 changed, at their version-1 value (none: the
+# A/B's squeeze, ``guidance.closure`` 1.0, lost).
 V1_ENV_VALUES: dict[str, object] = {}
 
 

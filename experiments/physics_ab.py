@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -86,8 +87,9 @@ def objectives_file(out: pathlib.Path, hand: str) -> pathlib.Path:
         keep = []
         for o in base["objectives"]:
             seen[o["object"]] = seen.get(o["object"], 0) + 1
-            if seen[o["object"]] <= PER_OBJECT:
-                keep.append(o)
+            if seen[o["object"]] <= PER_OBJECT:  # a path as the evaluating checkout names it
+                name = o["object"]
+                keep.append({**o, "object": name if ":" in name else os.path.normpath(name)})
         target.write_text(json.dumps({"objectives": keep}, indent=1) + "\n")
     return target
 
@@ -136,7 +138,7 @@ def bench(out: pathlib.Path, variants, hand: str = "mano") -> None:
         cmd = [
             sys.executable, "-m", "graspxl_jax.bench", "env", "--backend", "native",
             "--threads", "1", "--hand", hand, "--phase", "free", "--objects", "8",
-            "--batch", "16", "--steps", "120", "--repeats", "3", "--json",
+            "--batch", "16", "--steps", "200", "--repeats", "5", "--json",
             *(["--set", *sets] if sets else []),
         ]  # fmt: skip
         print(f"{variant}: bench", flush=True)
@@ -205,7 +207,7 @@ def table(folder: pathlib.Path) -> str:
     controller the success rate (its change from ``base`` in points) [95 % interval], dropped
     and not held; and the variant's native physics steps per second."""
     names = sorted(
-        (p.name for p in folder.iterdir() if p.is_dir() and p.name not in ("batches", "bench_ab")),
+        (p.name for p in folder.iterdir() if p.name in VARIANTS or "+" in p.name),
         key=_sort_key,
     )
     hands = [h for h in TABLE_HANDS if (folder / "base" / f"{h}-pd.json").exists()]

@@ -77,6 +77,11 @@ closes to its own `PDBaseline.closure`, not ``env.guidance.closure``; Shadow's g
 have Menagerie's solref / solimp."""
 
 
+UNPAIRED = ("friction1",)
+"""Variants that sample their own `PER_OBJECT` objectives (seed 0): at friction 1 the objects
+settle elsewhere, and some of ``base``'s objectives lie too far from them to be accepted."""
+
+
 def objectives_file(out: pathlib.Path, hand: str) -> pathlib.Path:
     """``out/objectives-<hand>.json``: the first `PER_OBJECT` of ``base``'s objectives of each
     object (its PD file's; every controller of a hand has the same), for the variants."""
@@ -97,7 +102,8 @@ def objectives_file(out: pathlib.Path, hand: str) -> pathlib.Path:
 def evaluate_cmd(variant: str, hand: str, controller: str, out: pathlib.Path) -> list[str]:
     sets = VARIANTS[variant] if variant in VARIANTS else _combined(variant.split("+"))
     per_object = BASE_PER_OBJECT if variant == "base" else PER_OBJECT
-    chosen = [] if variant == "base" else ["--objectives", str(objectives_file(out, hand))]
+    paired = variant not in ("base", *UNPAIRED)
+    chosen = ["--objectives", str(objectives_file(out, hand))] if paired else []
     mass = variant == MASS_PAPER or MASS_PAPER in variant.split("+")
     head = [__file__, "_paper_mass"] if mass else ["-m", "graspxl_jax.evaluate"]
     target = out / variant / f"{hand}-{controller}.json"
@@ -204,8 +210,9 @@ def _sort_key(name: str):
 
 def table(folder: pathlib.Path) -> str:
     """The markdown table of every variant folder in ``folder`` (``base`` first): per hand and
-    controller the success rate (its change from ``base`` in points) [95 % interval], dropped
-    and not held; and the variant's native physics steps per second."""
+    controller the success rate (its change from ``base`` in points: the same trials', or all
+    of base's for an `UNPAIRED` variant) [95 % interval], dropped and not held; and the
+    variant's native physics steps per second."""
     names = sorted(
         (p.name for p in folder.iterdir() if p.name in VARIANTS or "+" in p.name),
         key=_sort_key,
@@ -222,16 +229,19 @@ def table(folder: pathlib.Path) -> str:
         cells = []
         for h, c in cols:
             path = folder / folder_name / f"{h}-{c}.json"
-            if {(name, c), (name, h)} & SKIP:
+            ran = any((folder / folder_name).glob(f"{h}-*.json"))
+            if {(name, c), (name, h)} & SKIP and (ran or (name, h) in SKIP):
                 cells.append("= base")
                 continue
             if not path.exists():
                 cells.append("")
                 continue
             r = row(path, None if name != "base" else PER_OBJECT)
-            if name == "base":
-                base[h, c] = r["success"]
-            delta = r["success"] - base[h, c] if (h, c) in base and name != "base" else None
+            if name.startswith("base"):
+                base[name, h, c] = r["success"]
+            # A paired variant against base's same trials; an unpaired one against all 432.
+            against = ("base (4 per object)" if name in UNPAIRED else "base", h, c)
+            delta = None if name.startswith("base") else r["success"] - base[against]
             cells.append(
                 f"{100 * r['success']:.1f}"
                 + (f" ({100 * delta:+.1f})" if delta is not None else "")
@@ -244,6 +254,19 @@ def table(folder: pathlib.Path) -> str:
         cells.append(f"{rate:.0f}" if rate and name != "base (4 per object)" else "")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def summary(folder: pathlib.Path) -> dict:
+    """Every cell's numbers (`row`; ``base`` whole and on the variants' trials), for a tracked
+    record of the untracked evaluate files."""
+    out: dict = {}
+    for path in sorted(folder.glob("*/*-*.json")):
+        if path.parent.name not in VARIANTS or path.stem.startswith("bench"):
+            continue
+        out.setdefault(path.parent.name, {})[path.stem] = row(path)
+        if path.parent.name == "base":
+            out.setdefault("base (first 2)", {})[path.stem] = row(path, PER_OBJECT)
+    return out
 
 
 def main(argv=None) -> int:
@@ -259,6 +282,7 @@ def main(argv=None) -> int:
         r.add_argument("--hands", nargs="+", default=HANDS, choices=TABLE_HANDS)
     t = sub.add_parser("table")
     t.add_argument("folder", type=pathlib.Path)
+    t.add_argument("--json", type=pathlib.Path, help="also write every cell's numbers here")
     args = p.parse_args(argv)
     if args.command == "run":
         run(args.out, args.variants, args.hands)
@@ -267,6 +291,8 @@ def main(argv=None) -> int:
             bench(args.out, args.variants, hand)
     else:
         print(table(args.folder))
+        if args.json:
+            args.json.write_text(json.dumps(summary(args.folder), indent=1) + "\n")
     return 0
 
 

@@ -8,6 +8,7 @@ import trimesh
 from graspxl_jax.config import train_config
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.train import load_objects
+from graspxl_jax.train.run import source_of_objects
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +29,8 @@ def test_scale_variants_are_objects_of_their_own(box_file, tmp_path):
     masses = [a.mass for _, a in objects]
     assert masses[1] < masses[0] < masses[2]  # a smaller box is a lighter one
     assert len({a.id for _, a in objects}) == 3  # three cache entries
+    # a resumed run gets its sources back from the listed names
+    assert source_of_objects(names, (1.0, 0.8, 1.25)) == [str(box_file)]
 
 
 def test_the_default_is_the_objects_as_given_and_bad_scales_are_refused(box_file, tmp_path):

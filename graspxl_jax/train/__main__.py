@@ -57,13 +57,15 @@ def _config(args):
     from graspxl_jax.config import apply_overrides, read_config, train_config
     from graspxl_jax.hands import resolve_hand
     from graspxl_jax.train.checkpoint import RUN_MANIFEST, read_json
-    from graspxl_jax.train.run import DEFAULT_OBJECTS
+    from graspxl_jax.train.run import DEFAULT_OBJECTS, source_of_objects
 
     import_command_line_hand(args.hand)
     if args.resume:
         identity = read_json(pathlib.Path(args.resume) / RUN_MANIFEST).get("identity", {})
         cfg = read_config(identity.get("config", {}))
-        sources = [o["source"] for o in identity.get("objects", [])]
+        sources = source_of_objects(
+            [o["source"] for o in identity.get("objects", [])], cfg.objects.scale_variants
+        )
         if args.hand and args.hand != cfg.hand:
             raise GraspXLError(f"--hand {args.hand} but the run in {args.resume} is {cfg.hand}")
         resolve_hand(cfg.hand)  # a module:ATTR hand from the run's manifest: only with --hand

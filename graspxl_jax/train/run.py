@@ -85,6 +85,19 @@ def load_objects(
     return out
 
 
+def source_of_objects(names: Sequence[str], scales: Sequence[float]) -> list[str]:
+    """The sources `load_objects` lists as ``names`` at ``scales``: each ``<source>@f`` of a
+    size variant back to its ``<source>``, each source once, in order (what a resumed run
+    passes to `load_objects` again)."""
+    suffixes = tuple(f"@{s:g}" for s in scales if s != 1.0)
+    out = []
+    for name in names:
+        base = next((name.removesuffix(x) for x in suffixes if name.endswith(x)), name)
+        if base not in out:
+            out.append(base)
+    return out
+
+
 def _sized(scale: float) -> ObjectConfig:
     """The pipeline settings of a training object at ``scale`` times its source size."""
     return ObjectConfig() if scale == 1.0 else ObjectConfig(scale=f"{scale:g}")

@@ -275,7 +275,8 @@ class NativePhysics:
         self._pool = mj_rollout.Rollout(nthread=threads if threads > 1 else 0)
         self._lock = threading.RLock()
         self._object_rows = object_rows(scene.index)
-        self._varied: dict[int, tuple[mujoco.MjModel, mujoco.MjModel]] = {}  # slot: (base, copy)
+        # world slot: (shared model, the slot's copy, the draw its fields are set to)
+        self._varied: dict[int, tuple[mujoco.MjModel, mujoco.MjModel, np.ndarray | None]] = {}
         o = self._index.object_qpos_adr
         self._obj_q = slice(1 + o, 1 + o + 7)  # in the state vector: time, qpos, qvel, ...
         v = self._index.object_dof_adr
@@ -447,14 +448,17 @@ class NativePhysics:
         body, geoms = self._object_rows
         draw = np.asarray(draw, np.float64).reshape(len(models), 2)
         out = []
-        for w, (base, (mass, friction)) in enumerate(zip(models, draw, strict=True)):
+        for w, (base, scales) in enumerate(zip(models, draw, strict=True)):
             kept = self._varied.get(w)
             if kept is None or kept[0] is not base:  # this slot's copy, made once per object
-                kept = self._varied[w] = (base, copy.copy(base))
+                kept = (base, copy.copy(base), None)
             m = kept[1]
-            m.body_mass[body] = base.body_mass[body] * mass
-            m.body_inertia[body] = base.body_inertia[body] * mass
-            m.geom_friction[geoms, 0] = base.geom_friction[geoms, 0] * friction
+            if kept[2] is None or (kept[2] != scales).any():  # a draw changes only at a reset
+                m.body_mass[body] = base.body_mass[body] * scales[0]
+                m.body_inertia[body] = base.body_inertia[body] * scales[0]
+                m.geom_friction[geoms, 0] = base.geom_friction[geoms, 0] * scales[1]
+                kept = (base, m, scales.copy())
+            self._varied[w] = kept
             out.append(m)
         return out
 

@@ -8,9 +8,11 @@ migrations (`graspxl_jax.config.stored`). See docs/training.md, "The run config"
 
 from graspxl_jax.config.overrides import apply_overrides, check_overrides
 from graspxl_jax.config.schema import (
+    CLOSED_LOOP_OVERRIDES,
     HAND_OVERRIDES,
     PLAN_OVERRIDES,
     VERSION,
+    closed_loop_config,
     env_config,
     scene_config,
     scene_settings,
@@ -25,6 +27,8 @@ from graspxl_jax.config.stored import (
 )
 
 __all__ = [
+    "CLOSED_LOOP_OVERRIDES",
+    "closed_loop_config",
     "HAND_OVERRIDES",
     "PLAN_OVERRIDES",
     "VERSION",

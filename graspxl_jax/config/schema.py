@@ -69,6 +69,37 @@ PLAN_OVERRIDES: dict[str, object] = {
     "ppo.reward_scaling": 1.0,
 }
 
+# A closed-loop run (`graspxl_jax.env.plan_env.ResidualEnv`: a per-step residual on top of a
+# frozen grasp-plan policy), at CPU sizes (docs/training.md, "Training on the CPU"): phase
+# `free` only (the plan policy's episodes), the residual's exploration started small (its
+# mean starts at zero: the untrained closed loop is the plan policy), and the lift rewarded
+# per step (`lift`, the object's rise as a share of the success lift).
+CLOSED_LOOP_OVERRIDES: dict[str, object] = {
+    "total_steps": 20_000_000,
+    "curriculum.fixed_fraction": 0.0,
+    "curriculum.chunk_steps": 2_000_000,
+    "ppo.num_envs": 512,
+    "network.policy_init_std": 0.3,
+    "reward.free.lift": 1.0,
+}
+
+# What a closed-loop run takes from its plan policy's run: the env (phase `free` settings,
+# the plan's among them) and the physics.
+CLOSED_LOOP_SHARED = ("env", "scene")
+
+
+def closed_loop_config(plan_config: config_dict.ConfigDict, path: str) -> config_dict.ConfigDict:
+    """The run config of a closed-loop run on the grasp-plan policy at ``path``, whose run
+    config is ``plan_config``: its hand's per-step config with the plan run's env and scene
+    (`CLOSED_LOOP_SHARED`), then `CLOSED_LOOP_OVERRIDES`."""
+    cfg = train_config(plan_config.hand)
+    with cfg.unlocked():
+        for key in CLOSED_LOOP_SHARED:
+            cfg[key] = config_dict.ConfigDict(plan_config[key].to_dict())
+    cfg.closed_loop.plan_policy = str(path)
+    cfg.update_from_flattened_dict(CLOSED_LOOP_OVERRIDES)
+    return cfg
+
 
 def train_config(hand: str, plan: bool = False) -> config_dict.ConfigDict:
     """The run config of ``hand``: the paper's PPO (sized for thousands of envs), the env's
@@ -145,6 +176,16 @@ def train_config(hand: str, plan: bool = False) -> config_dict.ConfigDict:
     # be a per-episode factor (`graspxl_jax.train.load_objects`). (1.0,): the objects as given.
     cfg.objects = config_dict.ConfigDict()
     cfg.objects.scale_variants = (1.0,)
+    # Objects built per chunk (0: all of them). Each object is a compiled model in every world
+    # batch (LEAP's ~100 MB), so a 2 047-object split cannot be built at once: a run with more
+    # objects than this takes another window of a shuffle of them in each chunk
+    # (`graspxl_jax.train.config.chunk_assignment`). 0 keeps every run made before it as it was.
+    cfg.objects.per_chunk = 0
+    # The closed loop (`graspxl_jax.env.plan_env.ResidualEnv`): a per-step residual policy
+    # trained on top of a frozen grasp-plan policy, this checkpoint (a path; "": none). Its
+    # run needs the plan policy's env.plan settings; each checkpoint holds a copy of it.
+    cfg.closed_loop = config_dict.ConfigDict()
+    cfg.closed_loop.plan_policy = ""
 
     name = hand.rsplit(":", 1)[-1].lower()
     cfg.update_from_flattened_dict(HAND_OVERRIDES.get(name, {}))

@@ -142,6 +142,8 @@ class ControllerChoice:
             return pd_controller(env.unwrapped.scene, env.unwrapped.config, self.baseline)
         if self.policy.plans:
             return self._plan_controller(env)
+        if self.policy.closed_loop:
+            return self._closed_loop_controller(env)
         if grasp_plan(env) is not None:
             raise CheckpointError(
                 f"policy {self.policy.path} is not a grasp-plan policy; this env's actions "
@@ -163,6 +165,24 @@ class ControllerChoice:
                 f"grasp-plan policy {self.policy.path} takes {self.policy.observation_size} "
                 f"observations and gives {self.policy.action_size} plan values; this env has "
                 f"{sizes[0]} and {sizes[1]} (plan.enabled off, another hand or env version?)"
+            )
+        return policy_controller(self.policy, env.action_size)
+
+    def _closed_loop_controller(self, env: WorldBatch) -> Controller:
+        """A closed-loop policy's controller, once its plan policy's sizes are the env's plan's
+        and its own observation the env's."""
+        plan, base = grasp_plan(env), self.policy.plan_policy
+        sizes = (plan.plan_observation_size, plan.plan_size) if plan is not None else (0, 0)
+        if sizes != (base.observation_size, base.action_size):
+            raise CheckpointError(
+                f"closed-loop policy {self.policy.path}: its plan policy takes "
+                f"{base.observation_size} observations and gives {base.action_size} plan "
+                f"values; this env has {sizes[0]} and {sizes[1]}"
+            )
+        if env.observation_size != self.policy.observation_size:
+            raise CheckpointError(
+                f"policy {self.policy.path} takes {self.policy.observation_size} observations; "
+                f"this env gives {env.observation_size} (a different hand or env version?)"
             )
         return policy_controller(self.policy, env.action_size)
 

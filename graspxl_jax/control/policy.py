@@ -37,6 +37,9 @@ class Policy:
       action_size: what it gives.
       params: ``(normalizer, policy, value)`` params.
       manifest: the checkpoint's ``graspxl_manifest.json``.
+      plan_policy: a closed-loop policy's grasp-plan policy (the checkpoint's copy,
+        ``plan/``), which chooses each episode's plan under its per-step residual; None for
+        any other policy.
     """
 
     path: pathlib.Path
@@ -45,6 +48,7 @@ class Policy:
     action_size: int
     params: tuple
     manifest: dict
+    plan_policy: Policy | None = None
 
     @property
     def hand(self) -> str:
@@ -73,7 +77,12 @@ class Policy:
     def plans(self) -> bool:
         """A grasp-plan policy (`graspxl_jax.env.plan_env`): it sees ``info["plan_obs"]`` and
         chooses the plan part of the action, once per episode; the residual is zero."""
-        return bool(self.train_config.env.plan.enabled)
+        return bool(self.train_config.env.plan.enabled) and self.plan_policy is None
+
+    @property
+    def closed_loop(self) -> bool:
+        """A per-step residual policy on top of a grasp-plan policy (`plan_policy`)."""
+        return self.plan_policy is not None
 
     def env_config(self, lift_steps: int):
         """The env config of evaluation: the run's env settings, phase ``free``, with lift."""
@@ -132,17 +141,15 @@ def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
         raise CheckpointError(f"{chunk}: the manifest lacks observation/action sizes") from None
     template = ckpt.params_template(cfg.network, obs_size, act_size)
     params = ckpt.load_params(chunk, template)
-    return Policy(chunk, cfg, obs_size, act_size, params, manifest)
+    plan = chunk / ckpt.PLAN_DIR
+    plan_policy = load_policy(plan, cfg.hand) if plan.is_dir() else None
+    if plan_policy is not None and not plan_policy.plans:
+        raise CheckpointError(f"{plan} is not a grasp-plan policy")
+    return Policy(chunk, cfg, obs_size, act_size, params, manifest, plan_policy)
 
 
-def policy_controller(policy: Policy, action_size: int | None = None) -> Controller:
-    """The policy's deterministic actions (the mode of its distribution) as a controller.
-
-    A grasp-plan policy's controller gives ``action_size`` values (the env's): zeros for the
-    residual, then the plan. The network chooses the plan from ``state.info["plan_obs"]`` only
-    where an episode starts (``info["t"]`` 0; skipped on steps where none does); later steps
-    give the plan the env holds (``info["plan"]``, `graspxl_jax.env.plan_env.PlanWrapper`).
-    """
+def _actor(policy: Policy):
+    """``act(obs) -> action``: the policy's deterministic actions (leading axis N)."""
     networks = ckpt.network_factory(policy.train_config.network)(
         policy.observation_size,
         policy.action_size,
@@ -150,24 +157,48 @@ def policy_controller(policy: Policy, action_size: int | None = None) -> Control
     )
     act = ppo_networks.make_inference_fn(networks)(policy.params, deterministic=True)
     key = jax.random.PRNGKey(0)  # unused by a deterministic policy
+    return lambda obs: act(obs, key)[0]
 
+
+def plan_chooser(policy: Policy):
+    """``choose(plan_obs) -> plan`` (``(N, O)`` to ``(N, P)``) of a grasp-plan policy: what a
+    closed-loop run's `graspxl_jax.env.plan_env.ResidualEnv` takes.
+
+    Raises:
+      CheckpointError: ``policy`` is not a grasp-plan policy.
+    """
     if not policy.plans:
+        raise CheckpointError(f"{policy.path} is not a grasp-plan policy")
+    return _actor(policy)
 
-        def controller(state) -> jax.Array:
-            return act(state.obs, key)[0]
 
-        return controller
+def policy_controller(policy: Policy, action_size: int | None = None) -> Controller:
+    """The policy's deterministic actions (the mode of its distribution) as a controller.
+
+    A grasp-plan policy's controller gives ``action_size`` values (the env's): zeros for the
+    residual, then the plan; a closed-loop policy's, its residual at every step, then the plan
+    its `Policy.plan_policy` chooses. The plan is chosen from ``state.info["plan_obs"]`` only
+    where an episode starts (``info["t"]`` 0; skipped on steps where none does); later steps
+    give the plan the env holds (``info["plan"]``, `graspxl_jax.env.plan_env.PlanWrapper`).
+    """
+    act = _actor(policy)
+    if not policy.plans and not policy.closed_loop:
+        return lambda state: act(state.obs)
     if action_size is None:
         raise ValueError("a grasp-plan policy's controller needs the env's action_size")
-    residual = action_size - policy.action_size
+    choose = _actor(policy.plan_policy) if policy.closed_loop else act
 
     def plan_controller(state) -> jax.Array:
         held, first = state.info["plan"], state.info["t"] == 0  # (N, P), (N,)
 
-        def choose():
-            return jnp.where(first[:, None], act(state.info["plan_obs"], key)[0], held)
+        def pick():
+            return jnp.where(first[:, None], choose(state.info["plan_obs"]), held)
 
-        plan = jax.lax.cond(jnp.any(first), choose, lambda: held)
-        return jnp.concatenate([jnp.zeros((plan.shape[0], residual)), plan], axis=1)
+        plan = jax.lax.cond(jnp.any(first), pick, lambda: held)
+        if policy.closed_loop:
+            residual = act(state.obs)
+        else:
+            residual = jnp.zeros((plan.shape[0], action_size - plan.shape[1]))
+        return jnp.concatenate([residual, plan], axis=1)
 
     return plan_controller

@@ -33,6 +33,7 @@ REWARD_SCALES = {
         object_spin=0.0,
         anatomy=-0.2,
         displacement=-10.0,
+        lift=0.0,
     ),
     "free": dict(
         contact_graspable=1.0,
@@ -49,6 +50,7 @@ REWARD_SCALES = {
         object_spin=-0.01,
         anatomy=-0.1,
         displacement=-10.0,
+        lift=0.0,
     ),
 }
 

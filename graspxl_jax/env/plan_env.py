@@ -224,10 +224,61 @@ class PlanEnv(Env):
         return self._start(state.info["rng"], reward, done, metrics, state.info)
 
 
-def training_env(batch: WorldBatch) -> Env:
-    """The env PPO trains on for ``batch``: a `PlanEnv` (one episode a step) where its worlds
-    have a grasp plan, else the batch itself (one control step a step). Either tells its
-    ``episode_length``."""
+BASE_PLAN = "base_plan"
+"""``state.info`` key of the plan a `ResidualEnv` world holds for its episode."""
+
+
+class ResidualEnv(Wrapper):
+    """A `WorldBatch` with a grasp plan, whose plan a frozen plan policy chooses: the closed
+    loop's training env. Per step, like the batch, but its action is the residual alone.
+
+    ``choose(plan_obs) -> plan`` (``(N, O)`` to ``(N, P)``, e.g. a trained plan policy's
+    deterministic actions) runs at reset; the episode's plan is kept in
+    ``info["base_plan"]`` and given beside the residual at every step (the `PlanWrapper`
+    reads it on the episode's first step). A world that Brax's auto-reset restarts from its
+    first state gets the same plan again, as it gets the same objective.
+
+    Observation: the batch's ``(N, O)`` per-step observation; action: ``(N, nu)`` residuals.
+    """
+
+    def __init__(self, batch: WorldBatch, choose):
+        if grasp_plan(batch) is None:
+            raise ValueError("ResidualEnv needs worlds with a grasp plan (plan.enabled = True)")
+        super().__init__(batch)
+        self._choose = choose
+        self._residual = batch.action_size - grasp_plan(batch).plan_size
+
+    @property
+    def action_size(self) -> int:
+        return self._residual
+
+    @property
+    def episode_length(self) -> int:
+        return self.env.episode_length
+
+    def _with_plan(self, state: State) -> State:
+        plan = jnp.clip(self._choose(state.info["plan_obs"]), -1.0, 1.0)
+        return state.replace(info={**state.info, BASE_PLAN: plan})
+
+    def reset(self, rng: jax.Array) -> State:
+        return self._with_plan(self.env.reset(rng))
+
+    def reset_to(self, rng: jax.Array, objective: Objective) -> State:
+        return self._with_plan(self.env.reset_to(rng, objective))
+
+    def step(self, state: State, action: jax.Array) -> State:
+        plan = state.info[BASE_PLAN]
+        out = self.env.step(state, jnp.concatenate([action, plan], axis=1))
+        return out.replace(info={**out.info, BASE_PLAN: plan})
+
+
+def training_env(batch: WorldBatch, choose=None) -> Env:
+    """The env PPO trains on for ``batch``: with ``choose`` (a frozen plan policy's choice,
+    see `ResidualEnv`), a `ResidualEnv` (per step, the residual on top of its plans); else a
+    `PlanEnv` (one episode a step) where its worlds have a grasp plan, else the batch itself
+    (one control step a step). Each tells its ``episode_length``."""
+    if choose is not None:
+        return ResidualEnv(batch, choose)
     return PlanEnv(batch) if grasp_plan(batch) is not None else batch
 
 

@@ -75,6 +75,8 @@ def reward_terms(
         object_spin=_capped((f.object_vel[3:] ** 2).sum(), cfg.reward.object_spin_cap),
         anatomy=anatomy,
         displacement=(f.displacement > cfg.episode.displacement_limit).astype(jnp.float32),
+        # The object's rise as a share of the success lift (0 to 1): the lift's dense reward.
+        lift=jnp.clip(f.lift / cfg.success.lift, 0.0, 1.0),
     )
 
 

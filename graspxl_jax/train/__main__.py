@@ -42,6 +42,12 @@ class TrainOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOption)
     plan: bool = option(
         False, help="train a grasp-plan policy (one decision per episode; a new run's preset)"
     )
+    closed_loop: str | None = option(
+        None,
+        metavar="PLAN_POLICY",
+        help="train a per-step residual policy on top of this grasp-plan policy (a new run's "
+        "preset; its env and physics come from the plan policy's run)",
+    )
     set: tuple[str, ...] = set_option(
         "run config overrides, e.g. ppo.learning_rate=3e-4 env.episode.grasp_steps=80"
     )
@@ -76,7 +82,18 @@ def _config(args):
     else:
         if not args.hand:
             raise GraspXLError("--hand is required for a new run")
-        cfg = train_config(args.hand, plan=args.plan)
+        if args.closed_loop:
+            if args.plan:
+                raise GraspXLError("--plan and --closed-loop: a closed loop trains on a plan")
+            from graspxl_jax.config import closed_loop_config
+            from graspxl_jax.control.policy import load_policy
+
+            base = load_policy(args.closed_loop, args.hand)
+            if not base.plans:
+                raise GraspXLError(f"--closed-loop {args.closed_loop} is not a grasp-plan policy")
+            cfg = closed_loop_config(base.train_config, args.closed_loop)
+        else:
+            cfg = train_config(args.hand, plan=args.plan)
         sources = list(args.objects or DEFAULT_OBJECTS)
     if args.steps is not None:
         cfg.total_steps = args.steps

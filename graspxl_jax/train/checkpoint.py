@@ -219,11 +219,22 @@ def chunk_dir(run_dir: pathlib.Path, step: int) -> pathlib.Path:
     return pathlib.Path(run_dir) / CHECKPOINTS / f"{step:012d}"
 
 
-def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manifest: dict):
+PLAN_DIR = "plan"
+"""A closed-loop checkpoint's copy of the grasp-plan policy it was trained on."""
+
+
+def commit_chunk(
+    run_dir: pathlib.Path,
+    brax_dir: pathlib.Path,
+    step: int,
+    manifest: dict,
+    plan: pathlib.Path | None = None,
+):
     """Move Brax's one step directory under ``brax_dir`` to ``checkpoints/<step>``, with
     ``manifest`` written inside first, in one ``os.replace``. A directory already at the target
     is a leftover the run manifest does not list (a kill between this move and the manifest's
-    update, or an old run's empty folders): it is replaced.
+    update, or an old run's empty folders): it is replaced. ``plan``: a grasp-plan checkpoint
+    copied in as `PLAN_DIR` (a closed-loop run's; its files are digested with the rest).
 
     Returns:
       The committed directory.
@@ -231,6 +242,8 @@ def commit_chunk(run_dir: pathlib.Path, brax_dir: pathlib.Path, step: int, manif
     found = sorted(p for p in pathlib.Path(brax_dir).iterdir() if p.is_dir())
     if len(found) != 1:
         raise CheckpointError(f"expected one Brax checkpoint in {brax_dir}, found {found}")
+    if plan is not None:
+        shutil.copytree(plan, found[0] / PLAN_DIR)
     manifest = {**manifest, "files": _file_digests(found[0])}
     write_json_atomic(found[0] / CHUNK_MANIFEST, manifest)
     target = chunk_dir(run_dir, step)

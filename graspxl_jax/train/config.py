@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 from ml_collections import config_dict
 
 from graspxl_jax.errors import GraspXLError
@@ -83,3 +84,23 @@ def evaluates(chunks: list[Chunk], chunk: Chunk, every: int) -> bool:
     """Whether ``chunk`` ends with Brax's eval: every ``every``-th chunk and each phase's last."""
     last_of_phase = chunk.index + 1 == len(chunks) or chunks[chunk.index + 1].phase != chunk.phase
     return last_of_phase or (chunk.index + 1) % every == 0
+
+
+def chunk_assignment(
+    n_objects: int, n_worlds: int, seed: int, chunk: int, per_chunk: int = 0
+) -> np.ndarray:
+    """``(N,)`` object index of each world in ``chunk``.
+
+    The chunk's objects: all K where K <= ``per_chunk`` (0: no limit), every chunk the same;
+    else a window of ``per_chunk`` of a per-run shuffle of the K, the next window in each
+    chunk, so that a run sees all of them within ``ceil(K / per_chunk)`` chunks. The worlds
+    cycle through the chunk's objects (world *i* gets the *i mod M*-th).
+    """
+    if per_chunk < 0:
+        raise GraspXLError(f"objects.per_chunk must be >= 0, got {per_chunk}")
+    if per_chunk == 0 or n_objects <= per_chunk:
+        return np.arange(n_worlds) % n_objects
+    order = np.random.default_rng(seed).permutation(n_objects)
+    start = chunk * per_chunk
+    window = order[(start + np.arange(per_chunk)) % n_objects]
+    return window[np.arange(n_worlds) % per_chunk]

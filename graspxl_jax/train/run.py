@@ -17,11 +17,13 @@ import time
 from collections.abc import Sequence
 
 import jax
+import numpy as np
 from brax.training.agents.ppo import train as ppo
 
 from graspxl_jax.config import env_config, read_config, scene_config
 from graspxl_jax.env import build_worlds
 from graspxl_jax.env.plan_env import training_env
+from graspxl_jax.env.worlds import fitted_scene_config, world_scene
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, ObjectConfig, expand_sources, run_prepare, source_terms
@@ -29,7 +31,7 @@ from graspxl_jax.physics import resolve_backend
 from graspxl_jax.provenance import machine_record
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train.compat import ensure_device_put_replicated
-from graspxl_jax.train.config import Chunk, evaluates, plan_chunks
+from graspxl_jax.train.config import Chunk, chunk_assignment, evaluates, plan_chunks
 from graspxl_jax.train.log import RunLogger
 from graspxl_jax.train.wrappers import wrap_for_training
 
@@ -128,8 +130,11 @@ def _identity_config(cfg) -> dict:
 
 def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]) -> dict:
     """What a checkpoint must match to be resumed: format, hand, objects and config (less
-    `_NOT_IDENTITY`)."""
+    `_NOT_IDENTITY`); a closed-loop run's also its plan policy's parameter digest."""
     config = _identity_config(cfg)
+    extra = {}
+    if cfg.closed_loop.plan_policy:
+        extra["plan_policy_digest"] = closed_loop_base(cfg)[0].digest
     return _jsonable(
         dict(
             format=ckpt.FORMAT,
@@ -137,8 +142,43 @@ def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]
             hand_id=hand_id(spec),
             objects=[dict(source=s, id=a.id, name=a.name) for s, a in objects],
             config=config,
+            **extra,
         )
     )
+
+
+# The env settings a closed-loop run must share with its plan policy's run.
+_PLAN_SHARED = ("plan", "episode", "guidance", "action", "objective", "success")
+
+
+def closed_loop_base(cfg):
+    """``(plan policy, choose)`` of a closed-loop run (``cfg.closed_loop.plan_policy``), or
+    ``(None, None)``.
+
+    Raises:
+      CheckpointError: the path is not a grasp-plan policy of ``cfg.hand``, or its env's
+        plan, episode, guidance, action, objective or success settings are not the run's.
+    """
+    path = cfg.closed_loop.plan_policy
+    if not path:
+        return None, None
+    from graspxl_jax.control.policy import load_policy, plan_chooser  # control: above train
+
+    policy = load_policy(path, cfg.hand)
+    diffs = [
+        d
+        for group in _PLAN_SHARED
+        for d in _diff(
+            policy.train_config.env[group].to_dict(), cfg.env[group].to_dict(), f"env.{group}."
+        )
+    ]
+    scene = _diff(policy.train_config.scene.to_dict(), cfg.scene.to_dict(), "scene.")
+    if diffs or scene:
+        raise CheckpointError(
+            f"closed_loop.plan_policy {path}: its run's settings differ from this run's: "
+            + "; ".join((diffs + scene)[:8])
+        )
+    return policy, plan_chooser(policy)
 
 
 def _completed(run_dir: pathlib.Path, listed: list[str], chunks: list[Chunk]) -> int:
@@ -319,7 +359,8 @@ def train(
         return manifest
 
     assets = [a for _, a in objects]
-    env, env_phase, params = None, None, None
+    plan_policy, choose = closed_loop_base(cfg)
+    env, env_phase, env_assignment, params = None, None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
     start, chunk_s = time.monotonic(), []
     with CompileClock() as clock, contextlib.closing(logger):
@@ -331,18 +372,25 @@ def train(
                 break
             chunk_start, compile_start = time.monotonic(), clock.seconds
             env_cfg = env_config(cfg, chunk.phase)
-            if env_phase != chunk.phase:
+            assignment = chunk_assignment(
+                len(assets), cfg.ppo.num_envs, cfg.seed, chunk.index, cfg.objects.per_chunk
+            )
+            if env_phase != chunk.phase or not np.array_equal(assignment, env_assignment):
+                # Only the chunk's objects are built (each is a compiled model), in the scene
+                # fitted to all of the run's, so that every chunk has one model layout.
+                used, local = np.unique(assignment, return_inverse=True)
                 batch = build_worlds(
                     spec,
-                    assets,
+                    [assets[i] for i in used],
                     cfg.ppo.num_envs,
                     env_cfg,
-                    scene=scene_config(cfg),
+                    scene=world_scene(spec, fitted_scene_config(scene_config(cfg), assets)),
+                    assignment=local,
                     backend=backend,
                     threads=threads,
                 )
-                env = training_env(batch)  # a grasp plan's: one episode per step
-                env_phase = chunk.phase
+                env = training_env(batch, choose)  # a grasp plan's: one episode per step
+                env_phase, env_assignment = chunk.phase, assignment
             if params is None and chunk.index > 0:
                 template = ckpt.params_template(cfg.network, env.observation_size, env.action_size)
                 params = ckpt.load_params(ckpt.chunk_dir(run_dir, chunk.start), template)
@@ -386,7 +434,8 @@ def train(
                 threads=getattr(env.unwrapped.physics, "threads", None),
                 machine=machine_record(),
             )
-            path = ckpt.commit_chunk(run_dir, tmp, chunk.end, chunk_manifest)
+            plan_dir = plan_policy.path if plan_policy is not None else None
+            path = ckpt.commit_chunk(run_dir, tmp, chunk.end, chunk_manifest, plan_dir)
             manifest["checkpoints"].append(path.name)
             manifest["steps_done"] = chunk.end
             ckpt.write_json_atomic(manifest_path, manifest)

@@ -33,6 +33,7 @@ from graspxl_jax.env.plan import (
 from graspxl_jax.env.plan_env import (
     METRICS,
     PlanEnv,
+    ResidualEnv,
     grasp_plan,
     plan_reward,
     training_env,
@@ -281,6 +282,39 @@ def test_the_zero_plan_is_the_guidance_bit_for_bit(tiny_worlds):
         np.testing.assert_array_equal(zero_plan[k], zero[k], err_msg=k)
     press = _episode(planned, _with_plan(planned, press=1.0))  # press 1 cm further
     assert np.abs(press["qpos"] - zero["qpos"]).max() > 1e-4
+
+
+@pytest.mark.xdist_group("plan-tiny")
+def test_residual_env_steps_the_plan_its_policy_chose(tiny_worlds):
+    """The closed loop's training env: the frozen plan policy's choice (here a press of 1 cm)
+    with a zero residual is that plan's episode bit for bit; a zero choice is the guidance's;
+    its action is the residual alone and it keeps the plan all episode."""
+    plain, planned = tiny_worlds
+    press = jnp.concatenate([jnp.atleast_1d(x) for x in _plan(press=1.0)])
+    chosen = []
+
+    def choose(plan_obs):
+        chosen.append(plan_obs.shape)
+        return jnp.tile(press, (plan_obs.shape[0], 1))
+
+    closed = ResidualEnv(planned, choose)
+    assert closed.action_size == plain.action_size
+    assert closed.observation_size == plain.observation_size
+    assert training_env(planned, choose).action_size == plain.action_size
+    residual = jnp.zeros((2, closed.action_size))
+    got = _episode(closed, residual)
+    want = _episode(planned, _with_plan(planned, press=1.0))
+    for k in want:
+        np.testing.assert_array_equal(got[k], want[k], err_msg=k)
+    assert chosen[0] == (2, grasp_plan(planned).plan_observation_size)
+    state = closed.step(closed.reset(KEY), residual)
+    np.testing.assert_array_equal(state.info["base_plan"], np.tile(press, (2, 1)))
+    zero = ResidualEnv(planned, lambda obs: jnp.zeros((obs.shape[0], press.shape[0])))
+    np.testing.assert_array_equal(
+        _episode(zero, residual)["qpos"], _episode(plain, residual)["qpos"]
+    )
+    with pytest.raises(ValueError, match="grasp plan"):
+        ResidualEnv(plain, choose)
 
 
 def test_grasp_env_knows_no_plan():

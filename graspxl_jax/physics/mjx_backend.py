@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from graspxl_jax.physics.draw import Draw, object_rows
+from graspxl_jax.physics.draw import MASS_FIELDS, Draw, object_rows
 from graspxl_jax.physics.readout import Readout, StaticMaps, static_maps
 from graspxl_jax.scene.build import Scene
 
@@ -56,12 +56,14 @@ class MjxPhysics:
         """``m`` with ``draw`` applied to the object (None: ``m``)."""
         if draw is None:
             return m
-        body, geoms = self._object_rows
-        return m.replace(
-            body_mass=m.body_mass.at[body].multiply(draw.mass_scale),
-            body_inertia=m.body_inertia.at[body].multiply(draw.mass_scale),
-            geom_friction=m.geom_friction.at[geoms, 0].multiply(draw.friction_scale),
-        )
+        body, geoms, dofs = self._object_rows
+        rows = dict(body=body, dofs=dofs)
+        changed = {
+            name: getattr(m, name).at[rows[at]].multiply(draw.mass_scale**power)
+            for name, at, power in MASS_FIELDS
+        }
+        friction = m.geom_friction.at[geoms, 0].multiply(draw.friction_scale)
+        return m.replace(geom_friction=friction, **changed)
 
     def init(
         self, m: mjx.Model, qpos: jax.Array, ctrl: jax.Array, draw: Draw | None = None

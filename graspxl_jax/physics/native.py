@@ -40,7 +40,7 @@ from mujoco import rollout as mj_rollout
 from graspxl_jax import rotations as rot
 from graspxl_jax.errors import SceneError
 from graspxl_jax.objects.asset import ObjectAsset
-from graspxl_jax.physics.draw import Draw, object_rows
+from graspxl_jax.physics.draw import MASS_FIELDS, Draw, object_rows
 from graspxl_jax.physics.readout import Readout, static_maps
 from graspxl_jax.scene.build import Scene, compile_object_model
 from graspxl_jax.scene.index import OBJECT_BODY, TABLE_GEOM
@@ -445,7 +445,8 @@ class NativePhysics:
         models = [self._models[k] for k in world]
         if draw is None:
             return models
-        body, geoms = self._object_rows
+        body, geoms, dofs = self._object_rows
+        rows = dict(body=body, dofs=dofs)
         draw = np.asarray(draw, np.float64).reshape(len(models), 2)
         out = []
         for w, (base, scales) in enumerate(zip(models, draw, strict=True)):
@@ -454,8 +455,8 @@ class NativePhysics:
                 kept = (base, copy.copy(base), None)
             m = kept[1]
             if kept[2] is None or (kept[2] != scales).any():  # a draw changes only at a reset
-                m.body_mass[body] = base.body_mass[body] * scales[0]
-                m.body_inertia[body] = base.body_inertia[body] * scales[0]
+                for name, at, power in MASS_FIELDS:
+                    getattr(m, name)[rows[at]] = getattr(base, name)[rows[at]] * scales[0] ** power
                 m.geom_friction[geoms, 0] = base.geom_friction[geoms, 0] * scales[1]
                 kept = (base, m, scales.copy())
             self._varied[w] = kept

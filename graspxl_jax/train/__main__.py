@@ -42,6 +42,12 @@ class TrainOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOption)
     plan: bool = option(
         False, help="train a grasp-plan policy (one decision per episode; a new run's preset)"
     )
+    recipe: str | None = option(
+        None,
+        choices=("shipped",),
+        help="a new run's preset: 'shipped', the recipe of the shipped policies, sized for "
+        "this machine's backend (graspxl_jax.train.recipes; --set still overrides it)",
+    )
     closed_loop: str | None = option(
         None,
         metavar="PLAN_POLICY",
@@ -82,6 +88,7 @@ def _config(args):
     else:
         if not args.hand:
             raise GraspXLError("--hand is required for a new run")
+        default_objects = DEFAULT_OBJECTS
         if args.closed_loop:
             if args.plan:
                 raise GraspXLError("--plan and --closed-loop: a closed loop trains on a plan")
@@ -92,9 +99,17 @@ def _config(args):
             if not base.plans:
                 raise GraspXLError(f"--closed-loop {args.closed_loop} is not a grasp-plan policy")
             cfg = closed_loop_config(base.train_config, args.closed_loop)
+        elif args.recipe:
+            from graspxl_jax.physics import resolve_backend
+            from graspxl_jax.train.recipes import recipe
+
+            preset = recipe(args.recipe, args.hand, resolve_backend(args.backend))
+            cfg = train_config(args.hand, plan=preset.plan)
+            apply_overrides(cfg, preset.overrides)
+            default_objects = preset.objects
         else:
             cfg = train_config(args.hand, plan=args.plan)
-        sources = list(args.objects or DEFAULT_OBJECTS)
+        sources = list(args.objects or default_objects)
     if args.steps is not None:
         cfg.total_steps = args.steps
     apply_overrides(cfg, args.set)

@@ -1,0 +1,82 @@
+"""The recipe that ships: what `make train HAND=<hand>` (``train --recipe shipped``) trains.
+
+A recipe is a preset of a new run: its objects and ``--set`` overrides, at the sizes of the
+machine it runs on (`recipe`). The shipped policies in ``graspxl_jax/policies/<hand>/`` were
+trained with it (docs/training.md, "Shipped policies", has each run's steps, wall time and
+machine); the per-hand differences below have their measured reasons there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+RECIPES = ("shipped",)
+
+SHIPPED_OBJECTS = ("objects/train.txt",)
+"""The training split (Apache-2.0 and CC BY sources only: no non-commercial data)."""
+
+# A grasp-plan run (train --plan) on the whole training split: the plan's turn at 0.6 rad per
+# unit (MANO's A/B: 71.3 % against 56.7-64.0 % at 0.2), the object's mass (0.5-2x) and
+# friction (0.5-1.5x) drawn per episode, 61 440 episodes in 10 240-episode chunks.
+_PLAN = {
+    "env.plan.rot_scale": 0.6,
+    "env.randomize.mass_low": 0.5,
+    "env.randomize.mass_high": 2.0,
+    "env.randomize.friction_low": 0.5,
+    "env.randomize.friction_high": 1.5,
+    "total_steps": 61_440,
+    "curriculum.chunk_steps": 10_240,
+}
+
+# Per machine: a CPU's 512 worlds, a window of 128 objects per chunk (each object is a
+# compiled model in every batch) and a progress row per PPO update (steps/s and an ETA within
+# the first chunk; on native physics it costs no compile cache, which host callbacks rule out
+# anyway); a GPU's 4096 worlds (4096 episodes per update), 512 objects per chunk, no mid-chunk
+# rows (they would keep the GPU's compiled step out of the persistent cache).
+_SIZES = {
+    "native": {"objects.per_chunk": 128, "log_every_steps": 512},
+    "mjx": {
+        "ppo.num_envs": 4096,
+        "ppo.batch_size": 1024,
+        "objects.per_chunk": 512,
+        "curriculum.chunk_steps": 40_960,
+    },
+}
+
+# LEAP's model is 42 MB (its meshes): a native world keeps its own copy of its object's model
+# for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on 64 objects
+# per chunk (its K models: 2.7 GB).
+_HAND = {
+    "leap": {
+        "env.randomize.mass_low": 1.0,
+        "env.randomize.mass_high": 1.0,
+        "env.randomize.friction_low": 1.0,
+        "env.randomize.friction_high": 1.0,
+        "objects.per_chunk": 64,
+    },
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Recipe:
+    """A new run's preset: ``train --plan --objects <objects> --set <overrides>``."""
+
+    plan: bool
+    objects: tuple[str, ...]
+    overrides: tuple[str, ...]
+
+
+def recipe(name: str, hand: str, backend: str) -> Recipe:
+    """The recipe ``name`` for ``hand`` on ``backend`` (``native`` or ``mjx``).
+
+    Raises:
+      ValueError: an unknown recipe or backend.
+    """
+    if name not in RECIPES:
+        raise ValueError(f"unknown recipe {name!r}; recipes: {', '.join(RECIPES)}")
+    if backend not in _SIZES:
+        raise ValueError(f"no recipe sizes for backend {backend!r}")
+    values = {**_PLAN, **_SIZES[backend], **_HAND.get(hand, {})}
+    if backend == "mjx":  # the GPU's sizes win over a CPU-memory limit
+        values.update(_SIZES["mjx"])
+    return Recipe(True, SHIPPED_OBJECTS, tuple(f"{k}={v!r}" for k, v in values.items()))

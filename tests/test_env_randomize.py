@@ -2,8 +2,11 @@
 off by default (nothing drawn, the reset's random stream untouched), draws inside the stated
 ranges, and both backends step the drawn object without changing the shared models."""
 
+import copy
+
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 from helpers import box_asset
@@ -13,6 +16,7 @@ from graspxl_jax.env.config import check_config
 from graspxl_jax.env.worlds import world_scene
 from graspxl_jax.hands import resolve_hand
 from graspxl_jax.physics import Draw, MjxPhysics, NativePhysics, native_models
+from graspxl_jax.physics.draw import MASS_FIELDS
 from graspxl_jax.scene.build import SceneConfig
 
 HAND = "test_train_learning:TINY_HAND"
@@ -87,6 +91,44 @@ def test_native_worlds_get_their_own_varied_models_and_the_shared_ones_stay(scen
     np.testing.assert_allclose(models[1].geom_friction[geoms, 0], 1.5 * friction0)
     assert base[0].body_mass[body] == mass0  # the shared model is untouched
     assert physics._models_of(world)[0] is base[0]  # no draw: the shared model itself
+
+
+def _set_const(model, body, scale):
+    """``model`` with the object's mass and inertia times ``scale`` and MuJoCo's derived
+    constants recomputed by `mujoco.mj_setConst`: what a compile at that mass gives."""
+    ref = copy.copy(model)
+    ref.body_mass[body] *= scale
+    ref.body_inertia[body] *= scale
+    mujoco.mj_setConst(ref, mujoco.MjData(ref))
+    return ref
+
+
+@pytest.mark.parametrize("scale", [0.5, 2.0])
+def test_both_backends_scale_the_mass_constants_as_mujoco_derives_them(scene, scale):
+    """The object's subtree mass, diagonal inertia and inverse weights scale with its mass as
+    `mj_setConst` recomputes them; left at the compiled mass, 5 of 16 training objects blew
+    up when dropped at twice their mass (`MASS_FIELDS`)."""
+    body = scene.index.object_body_id
+    base = native_models(scene, [box_asset()], 10.0)
+    ref = _set_const(base[0], body, scale)
+    native = NativePhysics(scene, base, 2, threads=1)._models_of(
+        np.zeros(1, np.int64), np.array([[scale, 1.0]])
+    )[0]
+    mjx_varied = MjxPhysics(scene, 10.0, 2)._varied(
+        scene.mjx_model, Draw(jnp.asarray(scale), jnp.asarray(1.0))
+    )
+    mjx_ref = _set_const(scene.mj_model, body, scale)  # the scene's own (placeholder) object
+    rows = dict(body=body, dofs=scene.index.object_dof_adr + np.arange(6))
+    for name, at, _ in MASS_FIELDS:  # the object's rows (the world body's total is unused)
+        got, want = getattr(native, name)[rows[at]], getattr(ref, name)[rows[at]]
+        np.testing.assert_allclose(got, want, rtol=1e-9, err_msg=name)
+        got = np.asarray(getattr(mjx_varied, name))[rows[at]]
+        want = getattr(mjx_ref, name)[rows[at]]
+        np.testing.assert_allclose(got, want, rtol=2e-5, err_msg=name)
+    changed = [
+        n for n, _, _ in MASS_FIELDS if not np.allclose(getattr(ref, n), getattr(base[0], n))
+    ]
+    assert set(changed) >= {"body_mass", "body_invweight0", "dof_invweight0"}
 
 
 @pytest.mark.parametrize("backend", ["native", "mjx"])

@@ -10,6 +10,7 @@ learning rate) is not carried over, since Brax does not save it.
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import pathlib
 import sys
@@ -376,6 +377,11 @@ def train(
                 len(assets), cfg.ppo.num_envs, cfg.seed, chunk.index, cfg.objects.per_chunk
             )
             if env_phase != chunk.phase or not np.array_equal(assignment, env_assignment):
+                # The last chunk's worlds go first (LEAP's 64 objects are ~7 GB of models):
+                # jax's caches hold the compiled programs that close over them.
+                env = batch = None
+                jax.clear_caches()
+                gc.collect()
                 # Only the chunk's objects are built (each is a compiled model), in the scene
                 # fitted to all of the run's, so that every chunk has one model layout.
                 used, local = np.unique(assignment, return_inverse=True)

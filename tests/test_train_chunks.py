@@ -1,0 +1,53 @@
+"""Which objects a training chunk builds (`chunk_assignment`) and the shipped recipe's presets
+(`graspxl_jax.train.recipes`): a split larger than ``objects.per_chunk`` is seen whole over
+the chunks, one window of a per-run shuffle per chunk; a smaller one as before."""
+
+import numpy as np
+import pytest
+
+from graspxl_jax.config import apply_overrides, train_config
+from graspxl_jax.errors import GraspXLError
+from graspxl_jax.train.config import chunk_assignment
+from graspxl_jax.train.recipes import recipe
+
+
+def test_a_small_split_cycles_as_before_whatever_the_chunk():
+    for chunk in range(3):
+        np.testing.assert_array_equal(chunk_assignment(5, 12, 0, chunk), np.arange(12) % 5)
+        np.testing.assert_array_equal(chunk_assignment(5, 12, 0, chunk, 8), np.arange(12) % 5)
+    assert train_config("mano").objects.per_chunk == 0  # every stored run keeps its worlds
+
+
+def test_a_large_split_is_seen_whole_in_windows_of_per_chunk():
+    k, n, per = 50, 16, 8
+    chunks = [chunk_assignment(k, n, 7, c, per) for c in range(7)]
+    for a in chunks:
+        assert a.shape == (n,) and len(set(a)) == per  # each world one of the window's 8
+        np.testing.assert_array_equal(a[:per], a[per:])  # the worlds cycle through it
+    seen = np.unique(np.concatenate(chunks))
+    np.testing.assert_array_equal(seen, np.arange(k))  # all 50 within ceil(50 / 8) chunks
+    assert not np.array_equal(chunks[0], chunks[1])
+    np.testing.assert_array_equal(chunk_assignment(k, n, 7, 3, per), chunks[3])  # resumable
+    assert not np.array_equal(chunk_assignment(k, n, 8, 0, per), chunks[0])  # per seed
+    with pytest.raises(GraspXLError, match="per_chunk"):
+        chunk_assignment(k, n, 0, 0, -1)
+
+
+@pytest.mark.parametrize("hand", ["mano", "shadow", "faive", "allegro", "leap"])
+@pytest.mark.parametrize("backend", ["native", "mjx"])
+def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, backend):
+    preset = recipe("shipped", hand, backend)
+    cfg = train_config(hand, plan=preset.plan)
+    apply_overrides(cfg, preset.overrides)
+    assert preset.objects == ("objects/train.txt",) and cfg.env.plan.enabled
+    assert cfg.env.plan.rot_scale == 0.6 and cfg.objects.per_chunk > 0
+    p = cfg.ppo
+    assert (p.batch_size * p.num_minibatches) % p.num_envs == 0
+    if backend == "native":  # a progress row per PPO update: steps/s and an ETA at once
+        assert p.num_envs == 512 and cfg.log_every_steps == p.batch_size * p.num_minibatches
+    else:
+        assert p.num_envs == 4096 and cfg.log_every_steps == 0
+    drawn = cfg.env.randomize.mass_low < 1.0
+    assert drawn == (hand != "leap")  # LEAP's 42 MB model: no per-world copies
+    with pytest.raises(ValueError, match="recipe"):
+        recipe("fastest", hand, backend)

@@ -59,8 +59,18 @@ bench-objects: setup
 .PHONY: train plot
 RUN ?=
 
+# The recipe of the shipped policies (graspxl_jax/train/recipes.py; docs/training.md, "Shipped
+# policies") for HAND, sized for this machine (a CPU: native MuJoCo, 512 worlds, a progress row
+# per PPO update; a GPU: MJX, 4096 worlds), in runs/$(HAND)-shipped, stopping between chunks
+# after MINUTES; the same command resumes it.
+SHIPPED_RUN ?= runs/$(HAND)-shipped
 train: setup
-	$(BIN)/python -m graspxl_jax.train --hand $(HAND)
+	@if [ -f $(SHIPPED_RUN)/manifest.json ]; then \
+	  $(BIN)/python -m graspxl_jax.train --resume $(SHIPPED_RUN) --max-minutes $(MINUTES); \
+	else \
+	  $(BIN)/python -m graspxl_jax.train --hand $(HAND) --recipe shipped --out $(SHIPPED_RUN) \
+	    --max-minutes $(MINUTES); \
+	fi
 
 # A CPU-sized run (native backend, 512 worlds, 2 M-step chunks; docs/training.md, "Training on
 # the CPU") that stops between chunks after MINUTES; the same command resumes it.

@@ -31,7 +31,7 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SPLITS = ("validation", "test")
-HANDS = ("mano", "shadow", "faive")
+HANDS = ("mano", "shadow", "faive", "allegro", "leap")
 CONTROLLERS = {
     "shipped": ["--policy", "shipped"],
     "pd": ["--baseline", "pd"],
@@ -40,20 +40,30 @@ CONTROLLERS = {
 PER_OBJECT, SEED, RESAMPLES = 4, 0, 2000
 
 
-def run(out: pathlib.Path, splits=SPLITS, hands=HANDS, controllers=tuple(CONTROLLERS)) -> None:
-    """Evaluate every (split, hand, controller) not finished in ``out``."""
+def run(
+    out: pathlib.Path,
+    splits=SPLITS,
+    hands=HANDS,
+    controllers: dict[str, list[str]] = CONTROLLERS,
+    backend: str = "native",
+) -> None:
+    """Evaluate every (split, hand, controller) not finished in ``out``: files
+    ``<split>-<hand>-<controller>.json``, ``...-<controller>-mjx.json`` on MJX. A controller's
+    arguments may hold ``{hand}`` (e.g. a policy per hand: ``experiments/runs/{hand}-corpus``)."""
     out.mkdir(parents=True, exist_ok=True)
+    suffix = "" if backend == "native" else f"-{backend}"
     for split in splits:
         for hand in hands:
-            for name in controllers:
-                target = out / f"{split}-{hand}-{name}.json"
+            for name, args in controllers.items():
+                target = out / f"{split}-{hand}-{name}{suffix}.json"
                 if target.exists():
                     continue
+                args = [a.format(hand=hand) for a in args]
                 cmd = [
-                    sys.executable, "-m", "graspxl_jax.evaluate", *CONTROLLERS[name],
+                    sys.executable, "-m", "graspxl_jax.evaluate", *args,
                     "--hand", hand, "--objects", str(ROOT / "objects" / f"{split}.txt"),
                     "--per-object", str(PER_OBJECT), "--seed", str(SEED),
-                    "--backend", "native", "--threads", "1", "--no-progress",
+                    "--backend", backend, "--threads", "1", "--no-progress",
                     "--resume-dir", str(out / "batches" / target.stem),
                     "--json", str(target),
                 ]  # fmt: skip
@@ -96,6 +106,13 @@ def row(path: pathlib.Path) -> dict:
     )
 
 
+def _controller_order(name: str) -> tuple:
+    """Candidates (policies named on the command line) first, then `CONTROLLERS`' order."""
+    known = list(CONTROLLERS)
+    base = name.removesuffix("-mjx")
+    return (base in known, known.index(base) if base in known else 0, name)
+
+
 def table(folder: pathlib.Path) -> str:
     """The markdown table of every file in ``folder``."""
     lines = [
@@ -103,13 +120,16 @@ def table(folder: pathlib.Path) -> str:
         "| heading err. (rad) | dropped |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    files = {p.stem: p for p in folder.glob("*.json")}
     for split in SPLITS:
         for hand in HANDS:
-            for name in CONTROLLERS:
-                path = folder / f"{split}-{hand}-{name}.json"
-                if not path.exists():
-                    continue
-                r = row(path)
+            prefix = f"{split}-{hand}-"
+            names = sorted(
+                (stem.removeprefix(prefix) for stem in files if stem.startswith(prefix)),
+                key=_controller_order,
+            )
+            for name in names:
+                r = row(files[f"{split}-{hand}-{name}"])
                 lines.append(
                     f"| {split} | {hand} | {name} | {r['objects']} | {r['trials']} | "
                     f"{100 * r['success']:.1f} % ({100 * r['low']:.1f}-{100 * r['high']:.1f}) | "
@@ -126,11 +146,24 @@ def main(argv=None) -> int:
     r.add_argument("out", type=pathlib.Path)
     r.add_argument("--splits", nargs="+", default=SPLITS, choices=SPLITS)
     r.add_argument("--hands", nargs="+", default=HANDS, choices=HANDS)
+    r.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=list(CONTROLLERS))
+    r.add_argument(
+        "--policy",
+        nargs="+",
+        default=[],
+        metavar="NAME=PATH",
+        help="more controllers: a policy each ({hand} in PATH is the hand)",
+    )
+    r.add_argument("--backend", default="native", choices=("native", "mjx"))
     t = sub.add_parser("table", help="print the table of a folder")
     t.add_argument("folder", type=pathlib.Path)
     args = p.parse_args(argv)
     if args.command == "run":
-        run(args.out, args.splits, args.hands)
+        controllers = {c: CONTROLLERS[c] for c in args.controllers}
+        for item in args.policy:
+            name, _, path = item.partition("=")
+            controllers[name] = ["--policy", path]
+        run(args.out, args.splits, args.hands, controllers, args.backend)
     else:
         print(table(args.folder))
     return 0

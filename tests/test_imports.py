@@ -131,13 +131,13 @@ def test_the_walker_sees_each_kind_of_violation(tmp_path, monkeypatch, source, e
 
 
 # The config package's reader and writers of stored configs, and the modules that read a
-# stored config through them (a run's resume and a policy load, a motion's replay, a dataset's
+# stored config through them (a run's resume and a checkpoint load, a motion's replay, a dataset's
 # resume check).
 READERS = {"read_config", "read_env_config", "read_scene"}
 READER_MODULES = {
     "train/__main__.py",
     "train/run.py",
-    "control/policy.py",
+    "train/checkpoint.py",
     "rollout/run.py",
     "generate/run.py",
 }

@@ -87,3 +87,47 @@ def test_train_plan_writes_a_plan_policy(tmp_path):
     assert np.all(np.abs(actions[:, residual:]) <= 1) and np.isfinite(actions).all()
     rows = [r for r in rows if "eval/episode_reward" in r]
     assert rows[-1]["episode_length"] == 1  # the env's: one episode per step (the plot's axis)
+
+    # The closed loop on top of it: a per-step residual run (`train --closed-loop`) whose
+    # checkpoint carries the plan policy and acts with both.
+    closed = tmp_path / "closed"
+    proc = _cli(
+        tmp_path,
+        "--hand",
+        "test_train_learning:TINY_HAND",
+        "--closed-loop",
+        str(run),
+        "--objects",
+        str(box),
+        "--out",
+        str(closed),
+        "--set",
+        "total_steps=128",
+        "curriculum.chunk_steps=128",
+        "ppo.num_envs=8",
+        "ppo.batch_size=8",
+        "ppo.num_minibatches=2",
+        "ppo.unroll_length=8",
+        "ppo.num_updates_per_batch=1",
+        "network.policy_hidden_layer_sizes=(16,)",
+        "network.value_hidden_layer_sizes=(16,)",
+    )
+    out, _ = proc.communicate(timeout=600)
+    assert proc.returncode == 0, out
+    manifest = json.loads((closed / ckpt.RUN_MANIFEST).read_text())
+    identity = manifest["identity"]
+    assert identity["config"]["closed_loop"]["plan_policy"] == str(run)
+    assert identity["plan_policy_digest"] == policy.digest
+    assert identity["config"]["env"] == config["env"]  # the plan run's env, phase free only
+    assert manifest["phases"] == {"fixed": 0, "free": 128}
+    loop = load_policy(closed)
+    assert loop.closed_loop and not loop.plans
+    assert loop.plan_policy.digest == policy.digest and (loop.path / ckpt.PLAN_DIR).is_dir()
+    assert loop.action_size == residual and loop.observation_size != size
+    act = policy_controller(loop, residual + 9)
+    info = dict(info, plan_obs=jnp.ones((3, size)))
+    state = type("S", (), {"info": info, "obs": jnp.zeros((3, loop.observation_size))})()
+    both = np.asarray(act(state))
+    plan_only = np.asarray(controller(type("S", (), {"info": info})()))
+    np.testing.assert_array_equal(both[:, residual:], plan_only[:, residual:])
+    assert both.shape == (3, residual + 9) and np.isfinite(both).all()

@@ -14,10 +14,8 @@ import pathlib
 
 import jax
 import jax.numpy as jnp
-from brax.training.acme import running_statistics
-from brax.training.agents.ppo import networks as ppo_networks
 
-from graspxl_jax.config import env_config, read_config, scene_config
+from graspxl_jax.config import env_config, scene_config
 from graspxl_jax.control.baselines import Controller
 from graspxl_jax.errors import CheckpointError, HandError
 from graspxl_jax.objects import source_terms
@@ -97,26 +95,7 @@ class Policy:
         return scene_config(self.train_config)
 
 
-def find_checkpoint(path: str | pathlib.Path) -> pathlib.Path:
-    """The checkpoint directory of ``path``: itself, or a run's latest checkpoint.
-
-    Raises:
-      CheckpointError: a missing directory, or one that is neither a checkpoint nor a run.
-    """
-    path = pathlib.Path(path)
-    if not path.is_dir():
-        raise CheckpointError(f"policy directory {path} does not exist")
-    if (path / ckpt.CHUNK_MANIFEST).is_file():
-        return path
-    if (path / ckpt.RUN_MANIFEST).is_file():
-        listed = ckpt.read_json(path / ckpt.RUN_MANIFEST).get("checkpoints", [])
-        if not listed:
-            raise CheckpointError(f"run {path} has no finished checkpoint yet")
-        return path / ckpt.CHECKPOINTS / listed[-1]
-    raise CheckpointError(
-        f"{path} is neither a checkpoint directory (with {ckpt.CHUNK_MANIFEST}) nor a run "
-        f"directory (with {ckpt.RUN_MANIFEST})"
-    )
+find_checkpoint = ckpt.find_checkpoint
 
 
 def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
@@ -130,46 +109,36 @@ def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
       CheckpointError: missing, corrupt or incomplete checkpoint files.
       HandError: the policy was trained for another hand than ``hand``.
     """
-    chunk = find_checkpoint(path)
-    manifest = ckpt.check_chunk(chunk)
-    cfg = read_config(manifest.get("identity", {}).get("config", {}))
+    stored = ckpt.read_checkpoint(path)
+    chunk, cfg = stored.path, stored.config
     if hand is not None and hand != cfg.hand:
         raise HandError(f"policy {chunk} was trained for hand {cfg.hand!r}, not {hand!r}")
-    try:
-        obs_size, act_size = int(manifest["observation_size"]), int(manifest["action_size"])
-    except (KeyError, TypeError, ValueError):
-        raise CheckpointError(f"{chunk}: the manifest lacks observation/action sizes") from None
-    template = ckpt.params_template(cfg.network, obs_size, act_size)
-    params = ckpt.load_params(chunk, template)
     plan = chunk / ckpt.PLAN_DIR
     plan_policy = load_policy(plan, cfg.hand) if plan.is_dir() else None
     if plan_policy is not None and not plan_policy.plans:
         raise CheckpointError(f"{plan} is not a grasp-plan policy")
-    return Policy(chunk, cfg, obs_size, act_size, params, manifest, plan_policy)
+    return Policy(
+        chunk,
+        cfg,
+        stored.observation_size,
+        stored.action_size,
+        stored.params,
+        stored.manifest,
+        plan_policy,
+    )
 
 
 def _actor(policy: Policy):
     """``act(obs) -> action``: the policy's deterministic actions (leading axis N)."""
-    networks = ckpt.network_factory(policy.train_config.network)(
+    stored = ckpt.Stored(
+        policy.path,
+        policy.manifest,
+        policy.train_config,
         policy.observation_size,
         policy.action_size,
-        preprocess_observations_fn=running_statistics.normalize,
+        policy.params,
     )
-    act = ppo_networks.make_inference_fn(networks)(policy.params, deterministic=True)
-    key = jax.random.PRNGKey(0)  # unused by a deterministic policy
-    return lambda obs: act(obs, key)[0]
-
-
-def plan_chooser(policy: Policy):
-    """``choose(plan_obs) -> plan`` (``(N, O)`` to ``(N, P)``) of a grasp-plan policy: what a
-    closed-loop run's `graspxl_jax.env.plan_env.ResidualEnv` takes.
-
-    Raises:
-      CheckpointError: ``policy`` is not a grasp-plan policy.
-    """
-    if not policy.plans:
-        raise CheckpointError(f"{policy.path} is not a grasp-plan policy")
-    return _actor(policy)
+    return ckpt.deterministic_actor(stored)
 
 
 def policy_controller(policy: Policy, action_size: int | None = None) -> Controller:

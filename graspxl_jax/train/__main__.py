@@ -93,12 +93,14 @@ def _config(args):
             if args.plan:
                 raise GraspXLError("--plan and --closed-loop: a closed loop trains on a plan")
             from graspxl_jax.config import closed_loop_config
-            from graspxl_jax.control.policy import load_policy
+            from graspxl_jax.train.checkpoint import read_checkpoint
 
-            base = load_policy(args.closed_loop, args.hand)
-            if not base.plans:
+            base = read_checkpoint(args.closed_loop).config
+            if base.hand != args.hand:
+                raise GraspXLError(f"--closed-loop {args.closed_loop} is {base.hand}'s policy")
+            if not base.env.plan.enabled or base.closed_loop.plan_policy:
                 raise GraspXLError(f"--closed-loop {args.closed_loop} is not a grasp-plan policy")
-            cfg = closed_loop_config(base.train_config, args.closed_loop)
+            cfg = closed_loop_config(base, args.closed_loop)
         elif args.recipe:
             from graspxl_jax.physics import resolve_backend
             from graspxl_jax.train.recipes import recipe

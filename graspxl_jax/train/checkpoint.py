@@ -40,6 +40,7 @@ from brax.training.types import identity_observation_preprocessor as no_preproce
 from orbax import checkpoint as ocp
 
 from graspxl_jax import atomic
+from graspxl_jax.config import read_config
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.provenance import package_versions
 
@@ -329,3 +330,67 @@ def clear_tmp(run_dir: pathlib.Path) -> pathlib.Path:
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     return tmp
+
+
+def find_checkpoint(path: str | pathlib.Path) -> pathlib.Path:
+    """The checkpoint directory of ``path``: itself, or a run's latest checkpoint.
+
+    Raises:
+      CheckpointError: a missing directory, or one that is neither a checkpoint nor a run.
+    """
+    path = pathlib.Path(path)
+    if not path.is_dir():
+        raise CheckpointError(f"policy directory {path} does not exist")
+    if (path / CHUNK_MANIFEST).is_file():
+        return path
+    if (path / RUN_MANIFEST).is_file():
+        listed = read_json(path / RUN_MANIFEST).get("checkpoints", [])
+        if not listed:
+            raise CheckpointError(f"run {path} has no finished checkpoint yet")
+        return path / CHECKPOINTS / listed[-1]
+    raise CheckpointError(
+        f"{path} is neither a checkpoint directory (with {CHUNK_MANIFEST}) nor a run "
+        f"directory (with {RUN_MANIFEST})"
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Stored:
+    """A checkpoint as stored: its directory, manifest, run config (read through the
+    migrations), network sizes and params ``(normalizer, policy, value)``."""
+
+    path: pathlib.Path
+    manifest: dict
+    config: Any
+    observation_size: int
+    action_size: int
+    params: tuple
+
+
+def read_checkpoint(path: str | pathlib.Path) -> Stored:
+    """Check and read the checkpoint of ``path`` (a run: its latest).
+
+    Raises:
+      CheckpointError: missing, corrupt or incomplete checkpoint files.
+    """
+    chunk = find_checkpoint(path)
+    manifest = check_chunk(chunk)
+    cfg = read_config(manifest.get("identity", {}).get("config", {}))
+    try:
+        obs_size, act_size = int(manifest["observation_size"]), int(manifest["action_size"])
+    except (KeyError, TypeError, ValueError):
+        raise CheckpointError(f"{chunk}: the manifest lacks observation/action sizes") from None
+    params = load_params(chunk, params_template(cfg.network, obs_size, act_size))
+    return Stored(chunk, manifest, cfg, obs_size, act_size, params)
+
+
+def deterministic_actor(stored: Stored):
+    """``act(obs) -> action`` (leading axis N): the mode of the stored policy's distribution."""
+    networks = network_factory(stored.config.network)(
+        stored.observation_size,
+        stored.action_size,
+        preprocess_observations_fn=running_statistics.normalize,
+    )
+    act = ppo_networks.make_inference_fn(networks)(stored.params, deterministic=True)
+    key = jax.random.PRNGKey(0)  # unused by a deterministic policy
+    return lambda obs: act(obs, key)[0]

@@ -135,7 +135,7 @@ def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]
     config = _identity_config(cfg)
     extra = {}
     if cfg.closed_loop.plan_policy:
-        extra["plan_policy_digest"] = closed_loop_base(cfg)[0].digest
+        extra["plan_policy_digest"] = ckpt.params_digest(closed_loop_base(cfg)[0].params)
     return _jsonable(
         dict(
             format=ckpt.FORMAT,
@@ -152,34 +152,37 @@ def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]
 _PLAN_SHARED = ("plan", "episode", "guidance", "action", "objective", "success")
 
 
-def closed_loop_base(cfg):
-    """``(plan policy, choose)`` of a closed-loop run (``cfg.closed_loop.plan_policy``), or
-    ``(None, None)``.
+def closed_loop_base(cfg) -> tuple[ckpt.Stored | None, object]:
+    """``(plan policy, choose)`` of a closed-loop run (``cfg.closed_loop.plan_policy``; its
+    checkpoint as stored and its deterministic plans, ``(N, O)`` plan observations to ``(N, P)``
+    plans), or ``(None, None)``.
 
     Raises:
       CheckpointError: the path is not a grasp-plan policy of ``cfg.hand``, or its env's
-        plan, episode, guidance, action, objective or success settings are not the run's.
+        plan, episode, guidance, action, objective or success settings or its physics are not
+        the run's.
     """
     path = cfg.closed_loop.plan_policy
     if not path:
         return None, None
-    from graspxl_jax.control.policy import load_policy, plan_chooser  # control: above train
-
-    policy = load_policy(path, cfg.hand)
+    base = ckpt.read_checkpoint(path)
+    plan_cfg = base.config
+    if plan_cfg.hand != cfg.hand:
+        raise CheckpointError(f"plan policy {path} is {plan_cfg.hand}'s, the run {cfg.hand}'s")
+    if not plan_cfg.env.plan.enabled or plan_cfg.closed_loop.plan_policy:
+        raise CheckpointError(f"closed_loop.plan_policy {path} is not a grasp-plan policy")
     diffs = [
         d
         for group in _PLAN_SHARED
-        for d in _diff(
-            policy.train_config.env[group].to_dict(), cfg.env[group].to_dict(), f"env.{group}."
-        )
+        for d in _diff(plan_cfg.env[group].to_dict(), cfg.env[group].to_dict(), f"env.{group}.")
     ]
-    scene = _diff(policy.train_config.scene.to_dict(), cfg.scene.to_dict(), "scene.")
-    if diffs or scene:
+    diffs += _diff(plan_cfg.scene.to_dict(), cfg.scene.to_dict(), "scene.")
+    if diffs:
         raise CheckpointError(
             f"closed_loop.plan_policy {path}: its run's settings differ from this run's: "
-            + "; ".join((diffs + scene)[:8])
+            + "; ".join(diffs[:8])
         )
-    return policy, plan_chooser(policy)
+    return base, ckpt.deterministic_actor(base)
 
 
 def _completed(run_dir: pathlib.Path, listed: list[str], chunks: list[Chunk]) -> int:

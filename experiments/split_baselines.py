@@ -146,7 +146,7 @@ def main(argv=None) -> int:
     r.add_argument("out", type=pathlib.Path)
     r.add_argument("--splits", nargs="+", default=SPLITS, choices=SPLITS)
     r.add_argument("--hands", nargs="+", default=HANDS, choices=HANDS)
-    r.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=list(CONTROLLERS))
+    r.add_argument("--controllers", nargs="*", default=list(CONTROLLERS), choices=list(CONTROLLERS))
     r.add_argument(
         "--policy",
         nargs="+",

@@ -35,7 +35,7 @@ def _features(rng: np.random.Generator, contacts: bool = True) -> Features:
         heading_angle=np.float32(0.3),
         roll_error=np.float32(rng.uniform(-np.pi, np.pi)),
         midpoint_error=0.1 * f(3),
-        lift=np.float32(0.0),
+        lift=np.float32(rng.uniform(-0.02, 0.15)),
         displacement=np.float32(rng.uniform(0, 0.6)),
         table_contact=np.float32(1.0),
         unstable=np.float32(0.0),
@@ -80,6 +80,7 @@ def _reference(f: Features, mass: float, tips: np.ndarray, cfg, anatomy: float, 
         object_spin=sum(c * c for c in f.object_vel[3:]),
         anatomy=anatomy,
         displacement=1.0 if f.displacement > cfg.episode.displacement_limit else 0.0,
+        lift=min(max(float(f.lift) / cfg.success.lift, 0.0), 1.0),
     )
     return out
 

@@ -54,6 +54,8 @@ SPEC_SCALES = {
         # The original code: -10 when the object moves > ~0.32 m (phase 2). Ours keeps it in
         # phase fixed too, where it cannot fire (the object is held at rest).
         displacement=-10.0,
+        # Ours: the object's rise as a share of the success lift; 0 but in a closed-loop run.
+        lift=0.0,
     ),
     "free": dict(
         contact_graspable=+1.0,
@@ -73,6 +75,7 @@ SPEC_SCALES = {
         object_spin=-0.01,
         anatomy=-0.1,
         displacement=-10.0,
+        lift=0.0,
     ),
 }
 FORCE_CAP = 5.0  # lambda (supp. table: 5.0 in both phases)
@@ -291,6 +294,7 @@ def check_term_definitions(genv) -> None:
         wrist_vel=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
         object_vel=[0.1, -0.2, 0.3, 1.0, 2.0, -3.0],
         displacement=0.5,
+        lift=0.04,
     )
     tip = np.asarray(genv._maps.fingertip_link)
     t = reward_terms(f, mass(genv), jnp.asarray(tip), genv.config, jnp.zeros(()), jnp.zeros(3))
@@ -313,6 +317,7 @@ def check_term_definitions(genv) -> None:
         object_spin=1.0 + 4.0 + 9.0,
         anatomy=0.0,
         displacement=1.0,  # 0.5 m > the limit
+        lift=0.4,  # 4 cm of the 10 cm success lift
     )
     assert set(t) == set(want)
     for k, v in want.items():

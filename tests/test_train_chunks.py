@@ -51,3 +51,15 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
     assert drawn == (hand != "leap")  # LEAP's 42 MB model: no per-world copies
     with pytest.raises(ValueError, match="recipe"):
         recipe("fastest", hand, backend)
+
+
+def test_train_recipe_shipped_is_the_cli_preset_and_set_still_overrides():
+    from graspxl_jax.train.__main__ import TrainOptions, _config
+
+    args = TrainOptions.parse(["--hand", "mano", "--recipe", "shipped", "--backend", "native"])
+    cfg, sources = _config(args)
+    assert sources == ["objects/train.txt"] and cfg.env.plan.enabled
+    assert cfg.ppo.num_envs == 512 and cfg.total_steps == 61_440
+    argv = ["--hand", "leap", "--recipe", "shipped", "--backend", "mjx", "--set", "seed=3"]
+    cfg, _ = _config(TrainOptions.parse(argv))
+    assert cfg.ppo.num_envs == 4096 and cfg.seed == 3 and cfg.objects.per_chunk == 512

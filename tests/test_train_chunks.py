@@ -2,6 +2,8 @@
 (`graspxl_jax.train.recipes`): a split larger than ``objects.per_chunk`` is seen whole over
 the chunks, one window of a per-run shuffle per chunk; a smaller one as before."""
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,8 @@ from graspxl_jax.config import apply_overrides, train_config
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.train.config import chunk_assignment
 from graspxl_jax.train.recipes import recipe
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_a_small_split_cycles_as_before_whatever_the_chunk():
@@ -39,8 +43,14 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
     preset = recipe("shipped", hand, backend)
     cfg = train_config(hand, plan=preset.plan)
     apply_overrides(cfg, preset.overrides)
-    assert preset.objects == ("objects/train.txt",) and cfg.env.plan.enabled
-    assert cfg.env.plan.rot_scale == 0.6 and cfg.objects.per_chunk > 0
+    assert cfg.env.plan.enabled and cfg.env.plan.rot_scale == 0.6
+    for listed in preset.objects:  # each list is in the repository
+        assert (ROOT / listed).is_file(), listed
+    if hand == "mano":  # its shipped run: 65 objects, no draws
+        assert preset.objects == ("experiments/configs/train_65.txt",)
+        assert cfg.total_steps == 40_960 and cfg.env.randomize.mass_low == 1.0
+        return
+    assert preset.objects == ("objects/train.txt",) and cfg.objects.per_chunk > 0
     p = cfg.ppo
     assert (p.batch_size * p.num_minibatches) % p.num_envs == 0
     if backend == "native":  # a progress row per PPO update: steps/s and an ETA at once
@@ -58,8 +68,8 @@ def test_train_recipe_shipped_is_the_cli_preset_and_set_still_overrides():
 
     args = TrainOptions.parse(["--hand", "mano", "--recipe", "shipped", "--backend", "native"])
     cfg, sources = _config(args)
-    assert sources == ["objects/train.txt"] and cfg.env.plan.enabled
-    assert cfg.ppo.num_envs == 512 and cfg.total_steps == 61_440
+    assert sources == ["experiments/configs/train_65.txt"] and cfg.env.plan.enabled
+    assert cfg.ppo.num_envs == 512 and cfg.total_steps == 40_960
     argv = ["--hand", "leap", "--recipe", "shipped", "--backend", "mjx", "--set", "seed=3"]
     cfg, _ = _config(TrainOptions.parse(argv))
     assert cfg.ppo.num_envs == 4096 and cfg.seed == 3 and cfg.objects.per_chunk == 512

@@ -17,7 +17,8 @@ SHIPPED_OBJECTS = ("objects/train.txt",)
 
 # A grasp-plan run (train --plan) on the whole training split: the plan's turn at 0.6 rad per
 # unit (MANO's A/B: 71.3 % against 56.7-64.0 % at 0.2), the object's mass (0.5-2x) and
-# friction (0.5-1.5x) drawn per episode, 61 440 episodes in 10 240-episode chunks.
+# friction (0.5-1.5x) drawn per episode, 61 440 episodes in 10 240-episode chunks. Shadow's
+# gave 77.3 % on validation against 69.9 % for its run before (65 objects, 0.2 rad).
 _PLAN = {
     "env.plan.rot_scale": 0.6,
     "env.randomize.mass_low": 0.5,
@@ -43,10 +44,25 @@ _SIZES = {
     },
 }
 
-# LEAP's model is 42 MB (its meshes): a native world keeps its own copy of its object's model
-# for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on 64 objects
-# per chunk (its K models: 2.7 GB).
+# The 65-object list (procedural families and pybullet blobs) that MANO's shipped run trained
+# on: the whole training split with the draws gave 69.2 % on validation against its 71.5 %.
+_SMALL_LIST = ("experiments/configs/train_65.txt",)
+_NO_DRAWS = {
+    "env.randomize.mass_low": 1.0,
+    "env.randomize.mass_high": 1.0,
+    "env.randomize.friction_low": 1.0,
+    "env.randomize.friction_high": 1.0,
+}
+
+# Per hand: the objects (None: `SHIPPED_OBJECTS`) and what differs from `_PLAN`, each with its
+# measured reason (docs/training.md, "The recipe that ships").
+_HAND_OBJECTS: dict[str, tuple[str, ...]] = {"mano": _SMALL_LIST}
 _HAND = {
+    # MANO's shipped run, `experiments/runs/mano-planturn`: 40 960 episodes on 65 objects.
+    "mano": {**_NO_DRAWS, "total_steps": 40_960, "curriculum.chunk_steps": 20_480},
+    # LEAP's model is 42 MB (its meshes): a native world keeps its own copy of its object's
+    # model for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on
+    # 64 objects per chunk (its K models: 2.7 GB).
     "leap": {
         "env.randomize.mass_low": 1.0,
         "env.randomize.mass_high": 1.0,
@@ -79,4 +95,5 @@ def recipe(name: str, hand: str, backend: str) -> Recipe:
     values = {**_PLAN, **_SIZES[backend], **_HAND.get(hand, {})}
     if backend == "mjx":  # the GPU's sizes win over a CPU-memory limit
         values.update(_SIZES["mjx"])
-    return Recipe(True, SHIPPED_OBJECTS, tuple(f"{k}={v!r}" for k, v in values.items()))
+    objects = _HAND_OBJECTS.get(hand, SHIPPED_OBJECTS)
+    return Recipe(True, objects, tuple(f"{k}={v!r}" for k, v in values.items()))

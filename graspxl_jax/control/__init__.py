@@ -25,7 +25,8 @@ from graspxl_jax.control.choice import (
     shipped,
     shipped_policy_dir,
 )
-from graspxl_jax.control.policy import Policy, find_checkpoint, load_policy, policy_controller
+from graspxl_jax.control.policy import Policy, load_policy, policy_controller
+from graspxl_jax.train.checkpoint import find_checkpoint
 
 __all__ = [
     "DEFAULT_HAND",

@@ -95,9 +95,6 @@ class Policy:
         return scene_config(self.train_config)
 
 
-find_checkpoint = ckpt.find_checkpoint
-
-
 def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
     """Load a trained policy with the manifest's hand, config and network settings.
 

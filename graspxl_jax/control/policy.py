@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from graspxl_jax.config import env_config, scene_config
 from graspxl_jax.control.baselines import Controller
-from graspxl_jax.errors import CheckpointError, HandError
+from graspxl_jax.errors import CheckpointError
 from graspxl_jax.objects import source_terms
 from graspxl_jax.scene.build import SceneConfig
 from graspxl_jax.train import checkpoint as ckpt
@@ -106,10 +106,8 @@ def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
       CheckpointError: missing, corrupt or incomplete checkpoint files.
       HandError: the policy was trained for another hand than ``hand``.
     """
-    stored = ckpt.read_checkpoint(path)
+    stored = ckpt.read_checkpoint(path, hand)
     chunk, cfg = stored.path, stored.config
-    if hand is not None and hand != cfg.hand:
-        raise HandError(f"policy {chunk} was trained for hand {cfg.hand!r}, not {hand!r}")
     plan = chunk / ckpt.PLAN_DIR
     plan_policy = load_policy(plan, cfg.hand) if plan.is_dir() else None
     if plan_policy is not None and not plan_policy.plans:

@@ -41,7 +41,7 @@ from orbax import checkpoint as ocp
 
 from graspxl_jax import atomic
 from graspxl_jax.config import read_config
-from graspxl_jax.errors import CheckpointError, GraspXLError
+from graspxl_jax.errors import CheckpointError, GraspXLError, HandError
 from graspxl_jax.provenance import package_versions
 
 RUN_MANIFEST = "manifest.json"
@@ -367,15 +367,19 @@ class Stored:
     params: tuple
 
 
-def read_checkpoint(path: str | pathlib.Path) -> Stored:
-    """Check and read the checkpoint of ``path`` (a run: its latest).
+def read_checkpoint(path: str | pathlib.Path, hand: str | None = None) -> Stored:
+    """Check and read the checkpoint of ``path`` (a run: its latest); with ``hand``, one
+    trained for that hand (checked before its params are read).
 
     Raises:
       CheckpointError: missing, corrupt or incomplete checkpoint files.
+      HandError: the checkpoint was trained for another hand than ``hand``.
     """
     chunk = find_checkpoint(path)
     manifest = check_chunk(chunk)
     cfg = read_config(manifest.get("identity", {}).get("config", {}))
+    if hand is not None and hand != cfg.hand:
+        raise HandError(f"policy {chunk} was trained for hand {cfg.hand!r}, not {hand!r}")
     try:
         obs_size, act_size = int(manifest["observation_size"]), int(manifest["action_size"])
     except (KeyError, TypeError, ValueError):

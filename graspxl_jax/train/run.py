@@ -158,17 +158,15 @@ def closed_loop_base(cfg) -> tuple[ckpt.Stored | None, object]:
     plans), or ``(None, None)``.
 
     Raises:
-      CheckpointError: the path is not a grasp-plan policy of ``cfg.hand``, or its env's
-        plan, episode, guidance, action, objective or success settings or its physics are not
-        the run's.
+      CheckpointError: the path is not a grasp-plan policy, or its env's plan, episode,
+        guidance, action, objective or success settings or its physics are not the run's.
+      HandError: it is another hand's.
     """
     path = cfg.closed_loop.plan_policy
     if not path:
         return None, None
-    base = ckpt.read_checkpoint(path)
+    base = ckpt.read_checkpoint(path, cfg.hand)
     plan_cfg = base.config
-    if plan_cfg.hand != cfg.hand:
-        raise CheckpointError(f"plan policy {path} is {plan_cfg.hand}'s, the run {cfg.hand}'s")
     if not plan_cfg.env.plan.enabled or plan_cfg.closed_loop.plan_policy:
         raise CheckpointError(f"closed_loop.plan_policy {path} is not a grasp-plan policy")
     diffs = [

@@ -13,6 +13,8 @@ from graspxl_jax.train.config import chunk_assignment
 from graspxl_jax.train.recipes import recipe
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+# Hands whose shipped run is on the 65-object list: (episodes, the plan's turn per unit).
+SMALL = {"mano": (40_960, 0.6), "allegro": (102_400, 0.2)}
 
 
 def test_a_small_split_cycles_as_before_whatever_the_chunk():
@@ -43,13 +45,16 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
     preset = recipe("shipped", hand, backend)
     cfg = train_config(hand, plan=preset.plan)
     apply_overrides(cfg, preset.overrides)
-    assert cfg.env.plan.enabled and cfg.env.plan.rot_scale == 0.6
+    assert cfg.env.plan.enabled
     for listed in preset.objects:  # each list is in the repository
         assert (ROOT / listed).is_file(), listed
-    if hand == "mano":  # its shipped run: 65 objects, no draws
+    if hand in SMALL:  # its shipped run: 65 objects, no draws
+        steps, turn = SMALL[hand]
         assert preset.objects == ("experiments/configs/train_65.txt",)
-        assert cfg.total_steps == 40_960 and cfg.env.randomize.mass_low == 1.0
+        assert cfg.total_steps == steps and cfg.env.plan.rot_scale == turn
+        assert cfg.env.randomize.mass_low == 1.0
         return
+    assert cfg.env.plan.rot_scale == 0.6
     assert preset.objects == ("objects/train.txt",) and cfg.objects.per_chunk > 0
     p = cfg.ppo
     assert (p.batch_size * p.num_minibatches) % p.num_envs == 0

@@ -56,10 +56,18 @@ _NO_DRAWS = {
 
 # Per hand: the objects (None: `SHIPPED_OBJECTS`) and what differs from `_PLAN`, each with its
 # measured reason (docs/training.md, "The recipe that ships").
-_HAND_OBJECTS: dict[str, tuple[str, ...]] = {"mano": _SMALL_LIST}
+_HAND_OBJECTS: dict[str, tuple[str, ...]] = {"mano": _SMALL_LIST, "allegro": _SMALL_LIST}
 _HAND = {
     # MANO's shipped run, `experiments/runs/mano-planturn`: 40 960 episodes on 65 objects.
     "mano": {**_NO_DRAWS, "total_steps": 40_960, "curriculum.chunk_steps": 20_480},
+    # Allegro's, `experiments/runs/allegro-plan`: 102 400 episodes on 65 objects, the turn at
+    # 0.2 rad (61.6 % on validation; the training split with the draws: 61.3 % at 51 200).
+    "allegro": {
+        **_NO_DRAWS,
+        "env.plan.rot_scale": 0.2,
+        "total_steps": 102_400,
+        "curriculum.chunk_steps": 20_480,
+    },
     # LEAP's model is 42 MB (its meshes): a native world keeps its own copy of its object's
     # model for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on
     # 64 objects per chunk (its K models: 2.7 GB).

@@ -18,7 +18,8 @@ SHIPPED_OBJECTS = ("objects/train.txt",)
 # A grasp-plan run (train --plan) on the whole training split: the plan's turn at 0.6 rad per
 # unit (MANO's A/B: 71.3 % against 56.7-64.0 % at 0.2), the object's mass (0.5-2x) and
 # friction (0.5-1.5x) drawn per episode, 61 440 episodes in 10 240-episode chunks. Shadow's
-# gave 77.3 % on validation against 69.9 % for its run before (65 objects, 0.2 rad).
+# gave 77.3 % on validation against 69.9 % for its run before (65 objects, 0.2 rad), Faive's
+# 80.3 % against 76.4 % (the shipped runs stopped at 51 200 and 40 960 episodes, by budget).
 _PLAN = {
     "env.plan.rot_scale": 0.6,
     "env.randomize.mass_low": 0.5,

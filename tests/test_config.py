@@ -375,16 +375,24 @@ def test_version_1_configs_read_back_version_1_physics():
     assert {k: old_env[k.split(".")[0]][k.split(".")[1]] for k in V1_ENV_VALUES} == V1_ENV_VALUES
 
 
-@pytest.mark.parametrize("hand", ["mano", "shadow", "faive"])
+@pytest.mark.parametrize("hand", ["mano", "shadow", "faive", "allegro", "leap"])
 def test_shipped_policies_keep_the_physics_they_trained_in(hand):
-    """A shipped policy's stored config (version 0) reads back at version 1's physics, so
-    evaluating it without ``--set scene.*`` runs the physics it trained in, not this
-    version's defaults (docs/physics_ab.md)."""
+    """A shipped policy's stored config reads back at the physics it trained in, so evaluating
+    it without ``--set scene.*`` never runs this version's defaults instead
+    (docs/physics_ab.md): one stored before version 2 (MANO's, Allegro's: version 0) at
+    version 1's physics, a newer one (Shadow's at its doubled finger gains) as stored."""
     manifest = REPO / "graspxl_jax" / "policies" / hand / "graspxl_manifest.json"
-    cfg = read_config(json.loads(manifest.read_text())["identity"]["config"])
+    stored = json.loads(manifest.read_text())["identity"]["config"]
+    cfg = read_config(stored)
     got = scene_config(cfg)
-    assert {k: getattr(got, k) for k in V1_SCENE_VALUES} == V1_SCENE_VALUES
-    assert {k: cfg.env[k.split(".")[0]][k.split(".")[1]] for k in V1_ENV_VALUES} == V1_ENV_VALUES
+    if stored.get("version", 0) < 2:
+        assert {k: getattr(got, k) for k in V1_SCENE_VALUES} == V1_SCENE_VALUES
+        env = {k: cfg.env[k.split(".")[0]][k.split(".")[1]] for k in V1_ENV_VALUES}
+        assert env == V1_ENV_VALUES
+    else:
+        want = {k: tuple(v) if isinstance(v, list) else v for k, v in stored["scene"].items()}
+        assert {k: getattr(got, k) for k in want} == want
+        assert hand != "shadow" or got.finger_gain == 2.0
 
 
 def test_the_physics_defaults_are_issue_46s_winner():

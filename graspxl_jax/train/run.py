@@ -129,13 +129,19 @@ def _identity_config(cfg) -> dict:
     return config
 
 
-def run_identity(cfg, spec: HandSpec, objects: Sequence[tuple[str, ObjectAsset]]) -> dict:
+def run_identity(
+    cfg,
+    spec: HandSpec,
+    objects: Sequence[tuple[str, ObjectAsset]],
+    plan_policy: ckpt.Stored | None = None,
+) -> dict:
     """What a checkpoint must match to be resumed: format, hand, objects and config (less
-    `_NOT_IDENTITY`); a closed-loop run's also its plan policy's parameter digest."""
+    `_NOT_IDENTITY`); a closed-loop run's also its plan policy's (`closed_loop_base`)
+    parameter digest."""
     config = _identity_config(cfg)
     extra = {}
-    if cfg.closed_loop.plan_policy:
-        extra["plan_policy_digest"] = ckpt.params_digest(closed_loop_base(cfg)[0].params)
+    if plan_policy is not None:
+        extra["plan_policy_digest"] = ckpt.params_digest(plan_policy.params)
     return _jsonable(
         dict(
             format=ckpt.FORMAT,
@@ -331,7 +337,8 @@ def train(
     run_dir = pathlib.Path(run_dir).absolute()  # orbax wants absolute paths
     spec = resolve_hand(cfg.hand)
     chunks = plan_chunks(cfg)
-    identity = run_identity(cfg, spec, objects)
+    plan_policy, choose = closed_loop_base(cfg)  # read once: the identity and the worlds'
+    identity = run_identity(cfg, spec, objects, plan_policy)
     manifest_path = run_dir / ckpt.RUN_MANIFEST
     if resume:
         manifest = ckpt.read_json(manifest_path)
@@ -361,7 +368,6 @@ def train(
         return manifest
 
     assets = [a for _, a in objects]
-    plan_policy, choose = closed_loop_base(cfg)
     env, env_phase, env_assignment, params = None, None, None, None
     logger = RunLogger(run_dir, chunks[-1].end, manifest["steps_done"], progress)
     start, chunk_s = time.monotonic(), []

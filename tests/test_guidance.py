@@ -47,6 +47,33 @@ def test_lift_is_zero_until_grasp_and_hold_then_linear_and_capped():
     np.testing.assert_allclose(lift[35:], h, rtol=1e-6)  # capped at lift_height
 
 
+def test_smooth_lift_starts_and_ends_at_rest_and_reaches_the_same_height_on_the_same_step():
+    cfg = _cfg()
+    cfg.guidance.lift_profile = "smooth"
+    h = cfg.episode.lift_height
+    lift = np.array([float(guidance.lift(jnp.int32(t), cfg)) for t in range(60)])
+    np.testing.assert_array_equal(lift[:26], 0.0)
+    s = np.arange(11) / 10
+    np.testing.assert_allclose(lift[25:36], h * (3 * s**2 - 2 * s**3), rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(lift[35:], h, rtol=1e-6)
+    speed = np.diff(lift[25:36])
+    linear = h / 10
+    # Speeds up from rest and slows down to it: the first and last of 10 steps rise 0.28 of a
+    # linear step (3 s^2 - 2 s^3 at s = 0.1), the middle ones up to 1.5 of it.
+    np.testing.assert_allclose(speed[[0, -1]], 0.28 * linear, rtol=1e-3)
+    assert (np.diff(speed[:5]) > 0).all() and (np.diff(speed[5:]) < 0).all()
+    assert speed.max() == pytest.approx(1.5 * linear, rel=0.02)
+
+
+def test_an_unknown_lift_profile_is_refused():
+    from graspxl_jax.env.config import check_config
+
+    cfg = _cfg()
+    cfg.guidance.lift_profile = "cubic"
+    with pytest.raises(ValueError, match="lift_profile"):
+        check_config(cfg)
+
+
 @pytest.mark.parametrize(("phase", "lift"), [("fixed", 10), ("free", 0)])
 def test_no_lift_in_phase_fixed_or_without_lift_steps(phase, lift):
     cfg = _cfg(phase, lift=lift)

@@ -120,6 +120,11 @@ def default_config(phase: str = "fixed") -> config_dict.ConfigDict:
     g.closure = 0.8
     g.close_distance = 0.03  # m
     g.close_latest = 0.8  # fraction of grasp_steps
+    # The lift's rise: "linear" (a step change of speed at its start and end, as the paper), or
+    # "smooth" (smoothstep: speed from 0 and back to 0, the same height at the same step count).
+    # Smooth leaves success as it is and takes the midpoint error of the final step 0.7-0.8 cm
+    # lower (MANO, Shadow, Allegro shipped policies on validation; docs/evaluation.md).
+    g.lift_profile = "linear"
 
     cfg.observation = config_dict.ConfigDict()
     cfg.observation.distance_features = True  # nearest-point vectors (ablation: False)
@@ -169,12 +174,15 @@ def check_config(cfg: config_dict.ConfigDict) -> config_dict.ConfigDict:
     """``cfg`` once its values that no type check catches are checked.
 
     Raises:
-      ValueError: ``action.wrist_frame`` not ``hand`` / ``world``; a ``randomize`` range with
-        low > high or a factor <= 0.
+      ValueError: ``action.wrist_frame`` not ``hand`` / ``world``; ``guidance.lift_profile``
+        not ``linear`` / ``smooth``; a ``randomize`` range with low > high or a factor <= 0.
     """
     frame = cfg.action.wrist_frame
     if frame not in ("hand", "world"):
         raise ValueError(f"action.wrist_frame must be 'hand' or 'world', got {frame!r}")
+    profile = cfg.guidance.lift_profile
+    if profile not in ("linear", "smooth"):
+        raise ValueError(f"guidance.lift_profile must be 'linear' or 'smooth', got {profile!r}")
     for name in ("mass", "friction"):
         low, high = cfg.randomize[f"{name}_low"], cfg.randomize[f"{name}_high"]
         if not 0 < low <= high:

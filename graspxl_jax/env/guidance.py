@@ -52,8 +52,10 @@ def steered(goal: Objective, guide: Guide) -> Objective:
 def lift(t: jax.Array, cfg) -> jax.Array:
     """The midpoint target's rise (m) at step ``t``: ``()``.
 
-    0 until grasp + hold, then linear over ``episode.lift_steps`` up to ``episode.lift_height``
-    (and held there). Always 0 in phase `fixed` (the object cannot rise) and without lift steps.
+    0 until grasp + hold, then over ``episode.lift_steps`` up to ``episode.lift_height`` (and
+    held there): linearly, or with ``guidance.lift_profile`` "smooth" along the smoothstep
+    ``3 s^2 - 2 s^3`` of the lift's fraction ``s`` (no speed jump at its start or end). Always 0
+    in phase `fixed` (the object cannot rise) and without lift steps.
 
     Args:
       t: ``()`` int, the control step (1 after the first step).
@@ -63,7 +65,10 @@ def lift(t: jax.Array, cfg) -> jax.Array:
     if e.lift_steps <= 0 or cfg.phase == "fixed":
         return jnp.zeros(())
     t0 = episode_steps(cfg, with_lift=False)
-    return e.lift_height * jnp.clip((t - t0) / e.lift_steps, 0.0, 1.0)
+    s = jnp.clip((t - t0) / e.lift_steps, 0.0, 1.0)
+    if cfg.guidance.lift_profile == "smooth":  # `check_config` allows "linear" too
+        s = s * s * (3.0 - 2.0 * s)
+    return e.lift_height * s
 
 
 def finger_guidance(

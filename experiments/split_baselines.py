@@ -109,7 +109,7 @@ def row(path: pathlib.Path) -> dict:
 def _controller_order(name: str) -> tuple:
     """Candidates (policies named on the command line) first, then `CONTROLLERS`' order."""
     known = list(CONTROLLERS)
-    base = name.removesuffix("-mjx")
+    base = name.split("-mjx")[0]  # "-mjx", "-mjx-h200": the same controller on MJX
     return (base in known, known.index(base) if base in known else 0, name)
 
 

@@ -53,6 +53,7 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
         assert preset.objects == ("experiments/configs/train_65.txt",)
         assert cfg.total_steps == steps and cfg.env.plan.rot_scale == turn
         assert cfg.env.randomize.mass_low == 1.0
+        assert cfg.env.guidance.lift_profile == ("smooth" if hand == "mano" else "linear")
         return
     assert cfg.env.plan.rot_scale == 0.6
     assert preset.objects == ("objects/train.txt",) and cfg.objects.per_chunk > 0
@@ -78,3 +79,34 @@ def test_train_recipe_shipped_is_the_cli_preset_and_set_still_overrides():
     argv = ["--hand", "leap", "--recipe", "shipped", "--backend", "mjx", "--set", "seed=3"]
     cfg, _ = _config(TrainOptions.parse(argv))
     assert cfg.ppo.num_envs == 4096 and cfg.seed == 3 and cfg.objects.per_chunk == 512
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+    return out
+
+
+# Allegro's shipped run predates the recipe: it was started for 200 000 episodes (the policy is
+# its 102 400-episode checkpoint, the recipe's total), without windows (its 65 objects fit one)
+# and without mid-chunk progress rows. Neither changes what it trains.
+_STORED_ONLY = {"allegro": {"total_steps", "objects.per_chunk", "log_every_steps"}}
+
+
+@pytest.mark.parametrize("hand", ["mano", "shadow", "faive", "allegro", "leap"])
+def test_the_cpu_recipe_is_the_config_the_shipped_policy_trained_with(hand):
+    """`make train HAND=<hand>` on a CPU trains what ships: the recipe's run config equals the
+    one stored in the shipped policy's manifest, key for key."""
+    import json
+
+    from graspxl_jax.config.stored import read_config
+
+    manifest = ROOT / "graspxl_jax" / "policies" / hand / "graspxl_manifest.json"
+    stored = _flat(read_config(json.loads(manifest.read_text())["identity"]["config"]).to_dict())
+    preset = recipe("shipped", hand, "native")
+    cfg = train_config(hand, plan=preset.plan)
+    apply_overrides(cfg, preset.overrides)
+    made = _flat(cfg.to_dict())
+    differ = {k for k in stored.keys() | made.keys() if stored.get(k) != made.get(k)}
+    assert differ == _STORED_ONLY.get(hand, set())

@@ -45,8 +45,9 @@ _SIZES = {
     },
 }
 
-# The 65-object list (procedural families and pybullet blobs) that MANO's shipped run trained
-# on: the whole training split with the draws gave 69.2 % on validation against its 71.5 %.
+# The 65-object list (procedural families and pybullet blobs) that MANO's and Allegro's shipped
+# runs trained on: the whole training split with the draws gave MANO 69.2 % on validation
+# against 71.5 % on this list (the same recipe otherwise).
 _SMALL_LIST = ("experiments/configs/train_65.txt",)
 _NO_DRAWS = {
     "env.randomize.mass_low": 1.0,
@@ -59,8 +60,16 @@ _NO_DRAWS = {
 # measured reason (docs/training.md, "The recipe that ships").
 _HAND_OBJECTS: dict[str, tuple[str, ...]] = {"mano": _SMALL_LIST, "allegro": _SMALL_LIST}
 _HAND = {
-    # MANO's shipped run, `experiments/runs/mano-planturn`: 40 960 episodes on 65 objects.
-    "mano": {**_NO_DRAWS, "total_steps": 40_960, "curriculum.chunk_steps": 20_480},
+    # MANO's shipped run, `experiments/runs/mano-smoothmid`: 40 960 episodes on 65 objects, the
+    # smoothstep lift and the plan's midpoint shift at 3 cm per unit (76.4 % on validation
+    # against 71.5 % for `mano-planturn`, its linear lift and 2 cm: won 45, lost 24).
+    "mano": {
+        **_NO_DRAWS,
+        "env.guidance.lift_profile": "smooth",
+        "env.plan.mid_scale": 0.03,
+        "total_steps": 40_960,
+        "curriculum.chunk_steps": 20_480,
+    },
     # Allegro's, `experiments/runs/allegro-plan`: 102 400 episodes on 65 objects, the turn at
     # 0.2 rad (61.6 % on validation; the training split with the draws: 61.3 % at 51 200).
     "allegro": {

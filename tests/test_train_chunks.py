@@ -55,7 +55,7 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
         assert cfg.env.randomize.mass_low == 1.0
         assert cfg.env.guidance.lift_profile == ("smooth" if hand == "mano" else "linear")
         return
-    assert cfg.env.plan.rot_scale == 0.6
+    assert cfg.env.plan.rot_scale == (0.45 if hand == "leap" else 0.6)
     assert preset.objects == ("objects/train.txt",) and cfg.objects.per_chunk > 0
     p = cfg.ppo
     assert (p.batch_size * p.num_minibatches) % p.num_envs == 0

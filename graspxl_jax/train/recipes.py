@@ -80,8 +80,11 @@ _HAND = {
     },
     # LEAP's model is 42 MB (its meshes): a native world keeps its own copy of its object's
     # model for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on
-    # 64 objects per chunk (its K models: 2.7 GB).
+    # 64 objects per chunk (its K models: 2.7 GB). The turn at 0.45 rad: at 0.6 its heading
+    # error is 0.387 rad on validation (65.3 %), over the 0.35 rad bar; at 0.45 0.269 (60.9 %),
+    # at 0.3 with the smooth lift 0.174 (58.3 %).
     "leap": {
+        "env.plan.rot_scale": 0.45,
         "env.randomize.mass_low": 1.0,
         "env.randomize.mass_high": 1.0,
         "env.randomize.friction_low": 1.0,

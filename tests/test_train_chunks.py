@@ -2,12 +2,14 @@
 (`graspxl_jax.train.recipes`): a split larger than ``objects.per_chunk`` is seen whole over
 the chunks, one window of a per-run shuffle per chunk; a smaller one as before."""
 
+import json
 import pathlib
 
 import numpy as np
 import pytest
 
 from graspxl_jax.config import apply_overrides, train_config
+from graspxl_jax.config.stored import read_config
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.train.config import chunk_assignment
 from graspxl_jax.train.recipes import recipe
@@ -81,16 +83,17 @@ def test_train_recipe_shipped_is_the_cli_preset_and_set_still_overrides():
     assert cfg.ppo.num_envs == 4096 and cfg.seed == 3 and cfg.objects.per_chunk == 512
 
 
-def _flat(d: dict, prefix: str = "") -> dict:
+def _dotted(d: dict, prefix: str = "") -> dict:
+    """A nested dict's leaves by their dotted keys, as ``--set`` names them."""
     out = {}
     for k, v in d.items():
-        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        out.update(_dotted(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
     return out
 
 
 # Allegro's shipped run predates the recipe: it was started for 200 000 episodes (the policy is
 # its 102 400-episode checkpoint, the recipe's total), without windows (its 65 objects fit one)
-# and without mid-chunk progress rows. Neither changes what it trains.
+# and without mid-chunk progress rows. None of the three changes what it trains.
 _STORED_ONLY = {"allegro": {"total_steps", "objects.per_chunk", "log_every_steps"}}
 
 
@@ -98,15 +101,11 @@ _STORED_ONLY = {"allegro": {"total_steps", "objects.per_chunk", "log_every_steps
 def test_the_cpu_recipe_is_the_config_the_shipped_policy_trained_with(hand):
     """`make train HAND=<hand>` on a CPU trains what ships: the recipe's run config equals the
     one stored in the shipped policy's manifest, key for key."""
-    import json
-
-    from graspxl_jax.config.stored import read_config
-
     manifest = ROOT / "graspxl_jax" / "policies" / hand / "graspxl_manifest.json"
-    stored = _flat(read_config(json.loads(manifest.read_text())["identity"]["config"]).to_dict())
+    stored = _dotted(read_config(json.loads(manifest.read_text())["identity"]["config"]).to_dict())
     preset = recipe("shipped", hand, "native")
     cfg = train_config(hand, plan=preset.plan)
     apply_overrides(cfg, preset.overrides)
-    made = _flat(cfg.to_dict())
+    made = _dotted(cfg.to_dict())
     differ = {k for k in stored.keys() | made.keys() if stored.get(k) != made.get(k)}
     assert differ == _STORED_ONLY.get(hand, set())

@@ -18,8 +18,8 @@ SHIPPED_OBJECTS = ("objects/train.txt",)
 # A grasp-plan run (train --plan) on the whole training split: the plan's turn at 0.6 rad per
 # unit (MANO's A/B: 71.3 % against 56.7-64.0 % at 0.2), the object's mass (0.5-2x) and
 # friction (0.5-1.5x) drawn per episode, 61 440 episodes in 10 240-episode chunks. Shadow's
-# gave 77.3 % on validation against 69.9 % for its run before (65 objects, 0.2 rad), Faive's
-# 80.3 % against 76.4 % (the shipped runs stopped at 51 200 and 40 960 episodes, by budget).
+# gave 78.9 % on validation against 69.9 % for its run before (65 objects, 0.2 rad), Faive's
+# 81.7 % against 76.4 %.
 _PLAN = {
     "env.plan.rot_scale": 0.6,
     "env.randomize.mass_low": 0.5,
@@ -83,14 +83,7 @@ _HAND = {
     # 64 objects per chunk (its K models: 2.7 GB). The turn at 0.45 rad: at 0.6 its heading
     # error is 0.387 rad on validation (65.3 %), over the 0.35 rad bar; at 0.45 0.269 (60.9 %),
     # at 0.3 with the smooth lift 0.174 (58.3 %).
-    "leap": {
-        "env.plan.rot_scale": 0.45,
-        "env.randomize.mass_low": 1.0,
-        "env.randomize.mass_high": 1.0,
-        "env.randomize.friction_low": 1.0,
-        "env.randomize.friction_high": 1.0,
-        "objects.per_chunk": 64,
-    },
+    "leap": {**_NO_DRAWS, "env.plan.rot_scale": 0.45, "objects.per_chunk": 64},
 }
 
 

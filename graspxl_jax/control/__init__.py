@@ -25,7 +25,7 @@ from graspxl_jax.control.choice import (
     shipped,
     shipped_policy_dir,
 )
-from graspxl_jax.control.policy import Policy, load_policy, policy_controller
+from graspxl_jax.control.policy import RETRY_STD_SCALE, Policy, load_policy, policy_controller
 from graspxl_jax.train.checkpoint import find_checkpoint
 
 __all__ = [
@@ -34,6 +34,7 @@ __all__ = [
     "LIFT_STEPS",
     "PD",
     "POLICIES_DIR",
+    "RETRY_STD_SCALE",
     "SHIPPED",
     "Controller",
     "ControllerChoice",

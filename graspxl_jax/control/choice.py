@@ -130,20 +130,37 @@ class ControllerChoice:
             raise SceneError(f"unknown scene settings {unknown}")
         return dataclasses.replace(base, **changes)
 
-    def make(self, env: WorldBatch) -> Controller:
-        """The batched controller for ``env``.
+    @property
+    def name(self) -> str:
+        """The controller in words: ``policy <folder>``, or ``the <kind> baseline``."""
+        return f"policy {self.policy.path}" if self.policy else f"the {self.kind} baseline"
+
+    @property
+    def draws_plans(self) -> bool:
+        """Whether ``make`` takes ``explore``: a policy that chooses a grasp plan (a plan
+        policy, or a closed loop on one), whose later attempts at a trial draw other plans."""
+        return self.policy is not None and (self.policy.plans or self.policy.closed_loop)
+
+    def make(self, env: WorldBatch, explore=None) -> Controller:
+        """The batched controller for ``env``; with ``explore`` (``(N, 2)`` PRNG keys, one per
+        world) its plans are drawn from the policy's distribution (`policy_controller`).
 
         Raises:
           CheckpointError: the policy's observation size is not the env's.
+          GraspXLError: ``explore`` for a controller that chooses no plan (`draws_plans`).
         """
+        if explore is not None and not self.draws_plans:
+            raise GraspXLError(
+                f"only a policy that chooses a grasp plan draws others; {self.name} does not"
+            )
         if self.kind == GUIDANCE:
             return guidance_controller(env.action_size)
         if self.kind == PD:
             return pd_controller(env.unwrapped.scene, env.unwrapped.config, self.baseline)
         if self.policy.plans:
-            return self._plan_controller(env)
+            return self._plan_controller(env, explore)
         if self.policy.closed_loop:
-            return self._closed_loop_controller(env)
+            return self._closed_loop_controller(env, explore)
         if grasp_plan(env) is not None:
             raise CheckpointError(
                 f"policy {self.policy.path} is not a grasp-plan policy; this env's actions "
@@ -156,7 +173,7 @@ class ControllerChoice:
             )
         return policy_controller(self.policy)
 
-    def _plan_controller(self, env: WorldBatch) -> Controller:
+    def _plan_controller(self, env: WorldBatch, explore=None) -> Controller:
         """A grasp-plan policy's controller, once its sizes are the env's plan's."""
         plan = grasp_plan(env)
         sizes = (plan.plan_observation_size, plan.plan_size) if plan is not None else (0, 0)
@@ -166,9 +183,9 @@ class ControllerChoice:
                 f"observations and gives {self.policy.action_size} plan values; this env has "
                 f"{sizes[0]} and {sizes[1]} (plan.enabled off, another hand or env version?)"
             )
-        return policy_controller(self.policy, env.action_size)
+        return policy_controller(self.policy, env.action_size, explore)
 
-    def _closed_loop_controller(self, env: WorldBatch) -> Controller:
+    def _closed_loop_controller(self, env: WorldBatch, explore=None) -> Controller:
         """A closed-loop policy's controller, once its plan policy's sizes are the env's plan's
         and its own observation the env's."""
         plan, base = grasp_plan(env), self.policy.plan_policy
@@ -184,7 +201,7 @@ class ControllerChoice:
                 f"policy {self.policy.path} takes {self.policy.observation_size} observations; "
                 f"this env gives {env.observation_size} (a different hand or env version?)"
             )
-        return policy_controller(self.policy, env.action_size)
+        return policy_controller(self.policy, env.action_size, explore)
 
     def describe(self) -> dict:
         """JSON-able description (evaluation protocols, metrics.json, a motion's metadata):

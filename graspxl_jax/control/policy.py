@@ -22,6 +22,10 @@ from graspxl_jax.objects import source_terms
 from graspxl_jax.scene.build import SceneConfig
 from graspxl_jax.train import checkpoint as ckpt
 
+RETRY_STD_SCALE = 0.5
+"""The std (times the policy's own) of the plans drawn for an evaluation's later attempts
+(docs/evaluation.md, "Attempts"; chosen on validation)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class Policy:
@@ -123,9 +127,8 @@ def load_policy(path: str | pathlib.Path, hand: str | None = None) -> Policy:
     )
 
 
-def _actor(policy: Policy):
-    """``act(obs) -> action``: the policy's deterministic actions (leading axis N)."""
-    stored = ckpt.Stored(
+def _stored(policy: Policy) -> ckpt.Stored:
+    return ckpt.Stored(
         policy.path,
         policy.manifest,
         policy.train_config,
@@ -133,10 +136,28 @@ def _actor(policy: Policy):
         policy.action_size,
         policy.params,
     )
-    return ckpt.deterministic_actor(stored)
 
 
-def policy_controller(policy: Policy, action_size: int | None = None) -> Controller:
+def _actor(policy: Policy):
+    """``act(obs) -> action``: the policy's deterministic actions (leading axis N)."""
+    return ckpt.deterministic_actor(_stored(policy))
+
+
+def _plan_sampler(policy: Policy, keys: jax.Array, std_scale: float):
+    """``choose(plan_obs) -> plan``: a draw per world from the plan policy's distribution,
+    its std times ``std_scale``; world i's noise comes from ``keys[i]`` alone, so a world's plan
+    does not depend on the other worlds of its batch."""
+    sample = ckpt.sampling_actor(_stored(policy), std_scale)
+    noise = jax.vmap(lambda k: jax.random.normal(k, (policy.action_size,)))(keys)
+    return lambda obs: sample(obs, noise)
+
+
+def policy_controller(
+    policy: Policy,
+    action_size: int | None = None,
+    explore: jax.Array | None = None,
+    std_scale: float = RETRY_STD_SCALE,
+) -> Controller:
     """The policy's deterministic actions (the mode of its distribution) as a controller.
 
     A grasp-plan policy's controller gives ``action_size`` values (the env's): zeros for the
@@ -144,13 +165,24 @@ def policy_controller(policy: Policy, action_size: int | None = None) -> Control
     its `Policy.plan_policy` chooses. The plan is chosen from ``state.info["plan_obs"]`` only
     where an episode starts (``info["t"]`` 0; skipped on steps where none does); later steps
     give the plan the env holds (``info["plan"]``, `graspxl_jax.env.plan_env.PlanWrapper`).
+
+    ``explore``: ``(N, 2)`` PRNG keys, one per world: the plan is then drawn from the plan
+    policy's distribution with its std times ``std_scale`` instead of its mode (another
+    attempt at a trial, `graspxl_jax.evaluate.protocol.evaluate`'s ``attempts``); the residual
+    stays deterministic. Only a policy that chooses a plan takes it.
     """
     act = _actor(policy)
     if not policy.plans and not policy.closed_loop:
+        if explore is not None:
+            raise ValueError("only a grasp-plan or closed-loop policy draws other plans")
         return lambda state: act(state.obs)
     if action_size is None:
         raise ValueError("a grasp-plan policy's controller needs the env's action_size")
-    choose = _actor(policy.plan_policy) if policy.closed_loop else act
+    planner = policy.plan_policy if policy.closed_loop else policy
+    if explore is not None:
+        choose = _plan_sampler(planner, explore, std_scale)
+    else:
+        choose = _actor(planner)
 
     def plan_controller(state) -> jax.Array:
         held, first = state.info["plan"], state.info["t"] == 0  # (N, P), (N,)

@@ -66,6 +66,12 @@ class EvaluateOptions(SetOption, PrepareOptions, BackendOptions, ProgressOption)
     resume_dir: str | None = option(
         None, help="keep each finished batch here; the same command run again skips them"
     )
+    attempts: int = option(
+        1,
+        metavar="A",
+        help="tries per trial: a grasp-plan policy reruns each failed trial with another "
+        "drawn plan, up to A episodes (default 1: the paper's protocol)",
+    )
 
 
 def controller_of(args):
@@ -102,9 +108,14 @@ def run(args) -> dict:
     from graspxl_jax.evaluate.protocol import evaluate
     from graspxl_jax.provenance import machine_record
 
-    if args.per_object < 0 or args.max_worlds < 1:
-        raise GraspXLError("--per-object must be >= 0 and --max-worlds >= 1")
+    if args.per_object < 0 or args.max_worlds < 1 or args.attempts < 1:
+        raise GraspXLError("--per-object must be >= 0, --max-worlds and --attempts >= 1")
     choice = controller_of(args)
+    if args.attempts > 1 and not choice.draws_plans:
+        raise GraspXLError(
+            f"--attempts {args.attempts}: only a policy that chooses a grasp plan draws "
+            f"another one for a retry; {choice.name} acts the same every time"
+        )
     if choice.warning:
         print(choice.warning, file=sys.stderr)
     cfg, scene = choice.configs(args.set, control.LIFT_STEPS)
@@ -139,6 +150,9 @@ def run(args) -> dict:
         backend=args.backend,
         threads=args.threads,
         policy_digest=choice.policy.digest if choice.policy is not None else "",
+        attempts=args.attempts,
+        make_retry=choice.make,
+        retry_key=f"plan drawn at {control.RETRY_STD_SCALE} x the policy's std",
     )
     protocol = dict(
         hand=choice.spec.name,
@@ -153,6 +167,8 @@ def run(args) -> dict:
         lift_steps=cfg.episode.lift_steps,
         overrides=list(args.set),
         backend=result["backend"],
+        attempts=args.attempts,
+        **({"retry_std_scale": control.RETRY_STD_SCALE} if args.attempts > 1 else {}),
     )
     result = dict(protocol=protocol, machine=machine_record(), skipped_objects=dropped, **result)
     print(metrics.format_table(result, "all"))

@@ -159,6 +159,19 @@ def trial_keys(seed: int, asset_ids: Sequence[str], trial: Sequence[int]) -> jax
     return jax.numpy.stack(keys)
 
 
+RETRY_STREAM = 0x7E7A
+"""Folded into a trial's key before the attempt: retries draw apart from the objectives."""
+
+
+def retry_keys(seed: int, asset_ids: Sequence[str], trial: Sequence[int], attempt: int):
+    """PRNG keys ``(N, 2)`` of the trials' attempt ``attempt`` (>= 1): `trial_keys` folded
+    with `RETRY_STREAM`, then the attempt. A trial's draws depend on it alone, never on the
+    other trials retried beside it."""
+    keys = trial_keys(seed, asset_ids, trial)
+    fold = jax.vmap(lambda k: jax.random.fold_in(jax.random.fold_in(k, RETRY_STREAM), attempt))
+    return fold(keys)
+
+
 def sample_objectives(keys: jax.Array, objects: ObjectData, cfg, extent: HandExtent) -> Objective:
     """The env's objective heuristics (`sample_objective`) for each world: leaves ``(N, ...)``.
 

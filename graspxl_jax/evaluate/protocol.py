@@ -34,7 +34,13 @@ from graspxl_jax.env.objectives import Objective, world_points
 from graspxl_jax.env.worlds import fitted_scene_config
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
-from graspxl_jax.evaluate.objectives import ObjectiveSpec, sample_objectives, to_entries, trial_keys
+from graspxl_jax.evaluate.objectives import (
+    ObjectiveSpec,
+    retry_keys,
+    sample_objectives,
+    to_entries,
+    trial_keys,
+)
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, prepare_contained
 from graspxl_jax.physics import resolve_backend
@@ -327,6 +333,9 @@ def evaluate(
     backend: str = "auto",
     threads: int | None = None,
     policy_digest: str = "",
+    attempts: int = 1,
+    make_retry: Callable[[WorldBatch, jax.Array], Controller] | None = None,
+    retry_key: str = "",
 ) -> dict:
     """Evaluate a controller on objects with the paper's protocol.
 
@@ -362,12 +371,20 @@ def evaluate(
       backend: the physics (`graspxl_jax.physics.BACKENDS`; auto: mjx on a GPU, else native);
         kept batches are reused only from the same backend.
       threads: native backend's threads (None: the usable cores).
+      attempts: tries per trial (1: the controller's one episode, the paper's protocol).
+        Attempt a > 0 reruns the trials that no attempt has yet won, on the same objectives,
+        with ``make_retry(env, keys)``'s controller (``keys`` ``(N, 2)``: `retry_keys` of each
+        world's trial and a, e.g. a policy drawing another plan); a trial keeps the record of
+        its first successful attempt, else of attempt 0. ``retry_key`` names how
+        ``make_retry`` draws (for ``resume_dir``; its batches are ``attempt-A-NNNN.npz``).
 
     Returns:
       ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
       back with ``--objectives``), ``trials`` (per-trial final metrics), ``n_batches``,
       ``resumed_batches`` (taken from ``resume_dir``), ``scene`` (the scene settings),
-      ``backend`` and ``seconds`` (this call's).
+      ``backend`` and ``seconds`` (this call's). With ``attempts`` > 1, each trial's
+      ``attempt`` (0-based: the one its record is from) and ``attempts``: ``max``,
+      ``episodes`` (all attempts' rollouts) and ``succeeded_at`` (successes per attempt).
 
     Raises:
       MeshError: no objects; ObjectiveError: see `build_objectives`; GraspXLError:
@@ -375,6 +392,8 @@ def evaluate(
     """
     if not objects:
         raise MeshError("no usable objects to evaluate")
+    if attempts < 1 or (attempts > 1 and make_retry is None):
+        raise GraspXLError(f"attempts must be >= 1 and > 1 only with make_retry, got {attempts}")
     unknown = sorted(set(given) - set(COMPONENTS))
     if unknown or "heading" not in given:
         raise ObjectiveError(f"given must hold 'heading' and only {COMPONENTS}, got {given}")
@@ -416,42 +435,98 @@ def evaluate(
         for i in adopt:
             k = kept[i]
             save_batch(paths[i], fingerprint, k.recorded, k.entries, policy_digest)
-    steps, entries, resumed = [], [], 0
-    for i, batch in enumerate(batches):
-        path = paths[i]
-        if kept[i] is not None:
-            recorded, batch_entries = kept[i].recorded, kept[i].entries
-            kept[i] = None  # its arrays live on in `steps` only
-            resumed += 1
-            bar.update(n_steps)
-        else:
-            assignment = np.array([t.object for t in batch])
-            env = build_worlds(
-                hand,
-                assets,
-                len(batch),
-                cfg,
-                scene=scene_config,
-                assignment=assignment,
-                backend=backend,
-                threads=threads,
-            )
-            objective = build_objectives(env, batch, objects, seed, cache_dir, given)
-            recorded = rollout(env, make_controller(env), objective, n_steps, seed, bar)
-            names = [objects[t.object][0] for t in batch]
-            batch_entries = to_entries(objective, names)
-            for entry, t in zip(batch_entries, batch, strict=True):
-                if t.spec is not None and t.spec.graspable is not None:
-                    entry["graspable"] = t.spec.graspable
-            if path is not None:
-                save_batch(path, fingerprint, recorded, batch_entries, policy_digest)
-        steps.append(recorded)
-        entries.extend(batch_entries)
-    bar.close()
-    recorded = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.RECORD_KEYS}
-    final = metrics.final_metrics(recorded)
+
+    def run_batches(chunks, chunk_paths, chunk_kept, make_for, fp):
+        """Roll out ``chunks`` (lists of trials), reusing the kept ones; return the recorded
+        steps (``(T, n)`` per key), the entries of their trials, in order, and how many
+        chunks were kept ones."""
+        steps, entries, reused = [], [], 0
+        for i, batch in enumerate(chunks):
+            path = chunk_paths[i]
+            if chunk_kept[i] is not None:
+                recorded, batch_entries = chunk_kept[i].recorded, chunk_kept[i].entries
+                chunk_kept[i] = None  # its arrays live on in `steps` only
+                reused += 1
+                bar.update(n_steps)
+            else:
+                assignment = np.array([t.object for t in batch])
+                env = build_worlds(
+                    hand,
+                    assets,
+                    len(batch),
+                    cfg,
+                    scene=scene_config,
+                    assignment=assignment,
+                    backend=backend,
+                    threads=threads,
+                )
+                objective = build_objectives(env, batch, objects, seed, cache_dir, given)
+                controller = make_for(env, batch)
+                recorded = rollout(env, controller, objective, n_steps, seed, bar)
+                names = [objects[t.object][0] for t in batch]
+                batch_entries = to_entries(objective, names)
+                for entry, t in zip(batch_entries, batch, strict=True):
+                    if t.spec is not None and t.spec.graspable is not None:
+                        entry["graspable"] = t.spec.graspable
+                if path is not None:
+                    save_batch(path, fp, recorded, batch_entries, policy_digest)
+            steps.append(recorded)
+            entries.extend(batch_entries)
+        joined = {k: np.concatenate([s[k] for s in steps], axis=1) for k in metrics.RECORD_KEYS}
+        return joined, entries, reused
+
+    recorded, entries, resumed = run_batches(
+        batches, paths, kept, lambda env, _: make_controller(env), fingerprint
+    )
     hold_end = episode_steps(cfg, with_lift=False)
-    outcome = metrics.outcomes(recorded, hold_end, float(cfg.success.lift))
+    lift = float(cfg.success.lift)
+    used = np.zeros(len(trials), np.int64)  # the attempt each trial's record is from
+    episodes = len(trials)
+    for attempt in range(1, attempts):
+        failed = np.flatnonzero(metrics.outcomes(recorded, hold_end, lift) != "success")
+        if failed.size == 0:
+            break
+        retry = [trials[i] for i in failed]
+        chunks = [retry[i : i + max_worlds] for i in range(0, len(retry), max_worlds)]
+        bar.total += n_steps * len(chunks)
+        fp = batch_fingerprint(
+            resume_key,
+            hand,
+            objects,
+            cfg,
+            retry,
+            seed,
+            max_worlds=max_worlds,
+            given=sorted(given),
+            scene=dataclasses.asdict(scene_config),
+            backend=backend,
+            attempt=attempt,
+            retry=retry_key,
+        )
+        chunk_paths = [
+            None
+            if resume_dir is None
+            else pathlib.Path(resume_dir) / f"attempt-{attempt}-{i:04d}.npz"
+            for i in range(len(chunks))
+        ]
+        chunk_kept = [None if q is None else load_batch(q, fp, _stderr) for q in chunk_paths]
+        claim_batches(resume_dir, chunk_kept, policy_digest)  # refuses another policy's
+
+        def make_for(env, batch, attempt=attempt):
+            ids = [objects[t.object][1].id for t in batch]
+            keys = retry_keys(seed, ids, [t.index for t in batch], attempt)
+            return make_retry(env, keys)
+
+        again, _, reused = run_batches(chunks, chunk_paths, chunk_kept, make_for, fp)
+        resumed += reused
+        episodes += len(retry)
+        won = metrics.outcomes(again, hold_end, lift) == "success"
+        for k in metrics.RECORD_KEYS:
+            recorded[k][:, failed[won]] = again[k][:, won]
+        used[failed[won]] = attempt
+    bar.close()
+    final = metrics.final_metrics(recorded)
+    outcome = metrics.outcomes(recorded, hold_end, lift)
     trial_object = np.array([t.object for t in trials])
     summary = metrics.summarize(dict(final, outcome=outcome), trial_object, [s for s, _ in objects])
     per_trial = [
@@ -460,9 +535,17 @@ def evaluate(
             trial=t.index,
             **{k: _json_number(final[k][i]) for k in final},
             outcome=str(outcome[i]),
+            **({"attempt": int(used[i])} if attempts > 1 else {}),
         )
         for i, t in enumerate(trials)
     ]
+    if attempts > 1:
+        succeeded = np.asarray(final["success"], bool)
+        summary["attempts"] = dict(
+            max=attempts,
+            episodes=episodes,
+            succeeded_at=[int(np.sum(succeeded & (used == a))) for a in range(attempts)],
+        )
     return dict(
         **summary,
         objectives=entries,

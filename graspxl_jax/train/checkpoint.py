@@ -398,3 +398,23 @@ def deterministic_actor(stored: Stored):
     act = ppo_networks.make_inference_fn(networks)(stored.params, deterministic=True)
     key = jax.random.PRNGKey(0)  # unused by a deterministic policy
     return lambda obs: act(obs, key)[0]
+
+
+def sampling_actor(stored: Stored, std_scale: float):
+    """``act(obs, noise) -> action`` (leading axis N): a draw from the stored policy's
+    tanh-normal distribution with its std times ``std_scale``, ``tanh(loc + std_scale * std *
+    noise)`` for standard-normal ``noise`` ``(N, U)``; noise 0 gives the deterministic actor's
+    mode, ``tanh(loc)``."""
+    networks = network_factory(stored.config.network)(
+        stored.observation_size,
+        stored.action_size,
+        preprocess_observations_fn=running_statistics.normalize,
+    )
+    normalizer, policy = stored.params[0], stored.params[1]
+
+    def act(obs, noise):
+        logits = networks.policy_network.apply(normalizer, policy, obs)
+        dist = networks.parametric_action_distribution.create_dist(logits)
+        return jnp.tanh(dist.loc + std_scale * dist.scale * noise)
+
+    return act

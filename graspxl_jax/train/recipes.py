@@ -78,6 +78,9 @@ _HAND = {
         "total_steps": 102_400,
         "curriculum.chunk_steps": 20_480,
     },
+    # Faive's shipped run, `experiments/runs/faive-smoothmid`: the recipe with MANO's smoothstep
+    # lift and 3 cm midpoint shift (83.1 % on validation against 81.7 % for `faive-corpus`).
+    "faive": {"env.guidance.lift_profile": "smooth", "env.plan.mid_scale": 0.03},
     # LEAP's model is 42 MB (its meshes): a native world keeps its own copy of its object's
     # model for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on
     # 64 objects per chunk (its K models: 2.7 GB). The turn at 0.45 rad: at 0.6 its heading

@@ -37,6 +37,9 @@ CONTROLLERS = {
     "pd": ["--baseline", "pd"],
     "guidance": ["--baseline", "guidance"],
 }
+ATTEMPTS = {"shipped-attempts4": ["--policy", "shipped", "--attempts", "4"]}
+"""Controllers run only when named (``--controllers shipped-attempts4``): the shipped policy
+with up to 4 attempts per trial (docs/evaluation.md, "Attempts"), tabled after `CONTROLLERS`."""
 PER_OBJECT, SEED, RESAMPLES = 4, 0, 2000
 
 
@@ -108,7 +111,7 @@ def row(path: pathlib.Path) -> dict:
 
 def _controller_order(name: str) -> tuple:
     """Candidates (policies named on the command line) first, then `CONTROLLERS`' order."""
-    known = list(CONTROLLERS)
+    known = [*CONTROLLERS, *ATTEMPTS]
     base = name.split("-mjx")[0]  # "-mjx", "-mjx-h200": the same controller on MJX
     return (base in known, known.index(base) if base in known else 0, name)
 
@@ -146,7 +149,12 @@ def main(argv=None) -> int:
     r.add_argument("out", type=pathlib.Path)
     r.add_argument("--splits", nargs="+", default=SPLITS, choices=SPLITS)
     r.add_argument("--hands", nargs="+", default=HANDS, choices=HANDS)
-    r.add_argument("--controllers", nargs="*", default=list(CONTROLLERS), choices=list(CONTROLLERS))
+    r.add_argument(
+        "--controllers",
+        nargs="*",
+        default=list(CONTROLLERS),
+        choices=[*CONTROLLERS, *ATTEMPTS],
+    )
     r.add_argument(
         "--policy",
         nargs="+",
@@ -159,7 +167,7 @@ def main(argv=None) -> int:
     t.add_argument("folder", type=pathlib.Path)
     args = p.parse_args(argv)
     if args.command == "run":
-        controllers = {c: CONTROLLERS[c] for c in args.controllers}
+        controllers = {c: {**CONTROLLERS, **ATTEMPTS}[c] for c in args.controllers}
         for item in args.policy:
             name, _, path = item.partition("=")
             controllers[name] = ["--policy", path]

@@ -11,14 +11,16 @@ from __future__ import annotations
 import json
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 import trimesh
 from test_train_resume import _cli
 
-from graspxl_jax.control.policy import load_policy, policy_controller
+from graspxl_jax.control.policy import RETRY_STD_SCALE, load_policy, policy_controller
 from graspxl_jax.env.plan import plan_observation_size, plan_size
+from graspxl_jax.evaluate.__main__ import main as evaluate_main
 from graspxl_jax.train import checkpoint as ckpt
 
 pytestmark = [pytest.mark.xdist_group("train-plan"), pytest.mark.slow]
@@ -87,6 +89,34 @@ def test_train_plan_writes_a_plan_policy(tmp_path):
     assert np.all(np.abs(actions[:, residual:]) <= 1) and np.isfinite(actions).all()
     rows = [r for r in rows if "eval/episode_reward" in r]
     assert rows[-1]["episode_length"] == 1  # the env's: one episode per step (the plot's axis)
+
+    # Later attempts draw plans from its distribution: the same keys the same plans, a world's
+    # from its own key alone, std 0 its mode; the residual stays zero.
+    keys = jax.random.split(jax.random.PRNGKey(3), 3)
+    drawn = np.asarray(policy_controller(policy, residual + 9, explore=keys)(state))
+    again = np.asarray(policy_controller(policy, residual + 9, explore=keys)(state))
+    np.testing.assert_array_equal(drawn, again)
+    assert np.all(drawn[:, :residual] == 0) and np.all(np.abs(drawn) < 1)
+    assert not np.allclose(drawn[:, residual:], actions[:, residual:], atol=1e-3)
+    two = {"plan_obs": info["plan_obs"][:2], "plan": info["plan"][:2], "t": info["t"][:2]}
+    alone = policy_controller(policy, residual + 9, explore=keys[:2])(
+        type("S", (), {"info": two})()
+    )
+    np.testing.assert_allclose(np.asarray(alone), drawn[:2], atol=1e-6)
+    mode = policy_controller(policy, residual + 9, explore=keys, std_scale=0.0)(state)
+    np.testing.assert_allclose(np.asarray(mode), actions, atol=1e-6)
+
+    # `evaluate --attempts 2` on it: every trial fails in 8 steps, so each is tried twice and
+    # keeps its first attempt's record.
+    result = tmp_path / "attempts.json"
+    argv = ["--policy", str(run), "--objects", str(box), "--per-object", "2", "--attempts", "2"]
+    argv += ["--object-cache", str(tmp_path / "cache"), "--backend", "native", "--threads", "1"]
+    assert evaluate_main([*argv, "--no-progress", "--json", str(result)]) == 0
+    evaluated = json.loads(result.read_text())
+    assert evaluated["protocol"]["attempts"] == 2
+    assert evaluated["protocol"]["retry_std_scale"] == RETRY_STD_SCALE
+    assert evaluated["attempts"] == dict(max=2, episodes=4, succeeded_at=[0, 0])
+    assert [t["attempt"] for t in evaluated["trials"]] == [0, 0]
 
     # The closed loop on top of it: a per-step residual run (`train --closed-loop`) whose
     # checkpoint carries the plan policy and acts with both.

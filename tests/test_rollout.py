@@ -240,6 +240,9 @@ def test_mano_pose_composes_back_to_the_links(simulator):
         (["--mass", "0"], "--mass must be in (0, 100] kg"),
         (["--mass", "nan"], "--mass must be in"),
         (["--mass", "1e6"], "--mass must be in"),
+        (["--attempts", "0"], "--attempts must be in [1, 8]"),
+        (["--attempts", "9"], "--attempts must be in [1, 8]"),
+        (["--policy", "pd", "--attempts", "2"], "the pd baseline acts the same every time"),
     ],
 )
 def test_bad_arguments_fail_before_any_compile(argv, message, capsys, monkeypatch):

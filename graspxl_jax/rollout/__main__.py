@@ -33,10 +33,13 @@ def run(args: RolloutOptions) -> dict:
     who = ctrl["controller"]
     if who == "policy":  # which policy: its folder and training steps
         who = f"policy {ctrl['policy']}, {ctrl['steps_done']} steps"
-    blew = f", {s['n_unstable']} blew up (physics)" if s["n_unstable"] else ""
+    notes = f", {s['n_unstable']} blew up (physics)" if s["n_unstable"] else ""
+    if inputs.attempts > 1:
+        used = result.summary["attempt"]
+        notes += f", in up to {inputs.attempts} attempts (each world's: {used})"
     print(
         f"{inputs.choice.hand} / {result.asset.name}: {s['n_success']} of {s['n']} "
-        f"successful{blew}, highest lift {100 * lift:.1f} cm ({who})"
+        f"successful{notes}, highest lift {100 * lift:.1f} cm ({who})"
     )
     for role in ("motion", "metrics", "video", "gif", "frame"):
         if role in result.paths:

@@ -62,6 +62,12 @@ class RolloutOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOptio
         help="also write per-frame hand and object meshes (default format obj)",
     )
     no_video: bool = option(False, help="skip rendering")
+    attempts: int = option(
+        1,
+        metavar="A",
+        help="episodes a world may take: a grasp-plan policy reruns a failed world with "
+        "another drawn plan, up to A (1-8; default 1)",
+    )
 
     def inputs(self):
         """The checked `graspxl_jax.rollout.Inputs` of these options (what the command and
@@ -86,6 +92,7 @@ class RolloutOptions(SetOption, ObjectCacheOption, BackendOptions, ProgressOptio
             overrides=self.set,
             backend=self.backend,
             threads=self.threads,
+            attempts=self.attempts,
         )
 
     def command_line(self) -> str:

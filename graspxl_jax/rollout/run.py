@@ -23,6 +23,8 @@ from graspxl_jax.control import ControllerChoice
 from graspxl_jax.env import WorldBatch, build_worlds, episode_steps
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
+from graspxl_jax.evaluate.metrics import RECORD_KEYS, outcomes
+from graspxl_jax.evaluate.objectives import retry_keys
 from graspxl_jax.hands import HandSpec
 from graspxl_jax.objects import (
     ObjectAsset,
@@ -42,6 +44,9 @@ DEFAULT_OBJECT = "procedural:mug-0000"
 DEFAULT_OUT = "rollout_out"
 MAX_MASS_KG = 100.0
 """The heaviest object mass a rollout takes (kg): far beyond what any hand lifts."""
+MAX_ATTEMPTS = 8
+"""The most episodes per world a rollout takes (``--attempts``): each later attempt compiles
+and runs the batch again."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +61,8 @@ class Inputs:
       scene: the scene settings (``n_pieces`` comes from the object); None: the controller's.
       mass: the object's mass the user gave (kg), or None: the objects pipeline's (its mass
         rule, or a URDF's ``<inertial>``).
+      attempts: episodes a world may take (`MAX_ATTEMPTS` at most): a failed world is rerun
+        with a plan drawn from the policy (`retry`); 1 for any controller that draws none.
     """
 
     hand: HandSpec
@@ -70,6 +77,7 @@ class Inputs:
     threads: int | None = None
     scene: SceneConfig | None = None
     mass: float | None = None
+    attempts: int = 1
 
 
 def resolve_source(source: str | None = None) -> str:
@@ -119,6 +127,7 @@ def check_inputs(
     backend: str = "auto",
     threads: int | None = None,
     mass: float | None = None,
+    attempts: int = 1,
 ) -> Inputs:
     """Check every input of `generate` (cheap: no mesh processing, no compile).
 
@@ -134,6 +143,8 @@ def check_inputs(
       backend: `graspxl_jax.physics.BACKENDS` name; threads: native threads (None: the
         usable cores).
       mass: the object's mass (kg, at most `MAX_MASS_KG`), or None: the pipeline's.
+      attempts: episodes per world, 1 to `MAX_ATTEMPTS`; above 1 only for a policy that
+        chooses a grasp plan (`ControllerChoice.draws_plans`).
 
     Raises:
       GraspXLError: (a subclass for) the first bad input.
@@ -165,9 +176,30 @@ def check_inputs(
         if not 0 < mass <= MAX_MASS_KG:  # NaN fails too
             raise MeshError(f"--mass must be in (0, {MAX_MASS_KG:g}] kg, got {mass!r}")
         mass = float(mass)
+    if isinstance(attempts, bool) or not isinstance(attempts, int):
+        raise GraspXLError(f"--attempts must be an integer, got {attempts!r}")
+    if not 1 <= attempts <= MAX_ATTEMPTS:
+        raise GraspXLError(f"--attempts must be in [1, {MAX_ATTEMPTS}], got {attempts}")
+    if attempts > 1 and not choice.draws_plans:
+        raise GraspXLError(
+            f"--attempts {attempts}: only a policy that chooses a grasp plan draws another one "
+            f"for a retry; {choice.name} acts the same every time"
+        )
     cfg, scene = choice.configs(list(overrides))
     return Inputs(
-        spec, choice, source, selector, user, num, int(seed), cfg, backend, threads, scene, mass
+        spec,
+        choice,
+        source,
+        selector,
+        user,
+        num,
+        int(seed),
+        cfg,
+        backend,
+        threads,
+        scene,
+        mass,
+        attempts,
     )
 
 
@@ -271,6 +303,35 @@ def simulator_for(motion: dict, cache_dir=None) -> Simulator:
     return build(inputs, cache_dir)[1]
 
 
+def retry(inputs: Inputs, sim: Simulator, asset, objective, frames: dict, progress, log) -> list:
+    """Rerun the failed worlds of ``frames`` (`Simulator.run`'s) up to ``inputs.attempts``
+    episodes each, with the plan drawn from the policy as `graspxl_jax.evaluate.evaluate`'s
+    attempts do (world k's keys: trial k's and the attempt's), and put each world's first
+    successful attempt into ``frames`` in place; return each world's attempt (0: the first).
+
+    Each later attempt compiles the batch with that attempt's drawing controller and reruns
+    all its worlds; only the failed ones take its frames."""
+    used = [0] * sim.env.n_worlds
+    cfg = inputs.config
+    hold_end, lift = episode_steps(cfg, with_lift=False), float(cfg.success.lift)
+    n = sim.env.n_worlds
+    for attempt in range(1, inputs.attempts):
+        lost = outcomes({k: frames[k][1:] for k in RECORD_KEYS}, hold_end, lift) != "success"
+        if not lost.any():
+            break
+        log(f"attempt {attempt + 1} of {inputs.attempts}: rerunning {int(lost.sum())} of {n}")
+        keys = retry_keys(inputs.seed, [asset.id] * n, list(range(n)), attempt)
+        drawn = make_simulator(sim.env, inputs.choice.make(sim.env, explore=keys), sim.n_steps)
+        again = drawn.run(objective, inputs.seed, progress=progress)
+        won = outcomes({k: again[k][1:] for k in RECORD_KEYS}, hold_end, lift) == "success"
+        take = np.flatnonzero(lost & won)
+        for k in frames:
+            frames[k][:, take] = again[k][:, take]
+        for w in take:
+            used[int(w)] = attempt
+    return used
+
+
 def generate(
     inputs: Inputs,
     out_dir: str | pathlib.Path | None = DEFAULT_OUT,
@@ -309,6 +370,7 @@ def generate(
     objective = rollout_objectives(sim.env, asset.id, inputs.user, inputs.seed)
     t0 = time.perf_counter()
     frames = sim.run(objective, inputs.seed, progress=progress, on_step=on_step)
+    used = retry(inputs, sim, asset, objective, frames, progress, log)
     times["simulate_s"] = time.perf_counter() - t0
     cfg = inputs.config
     meta = dict(
@@ -325,6 +387,7 @@ def generate(
         env_config=env_record(cfg),
         scene=scene_record(sim.env.unwrapped.scene.config),
         backend=inputs.backend,
+        **({"attempts": inputs.attempts, "attempt": used} if inputs.attempts > 1 else {}),
     )
     motion = build_motion(sim.env, frames, objective, meta)
     motion["meta"] = meta
@@ -369,6 +432,7 @@ def generate(
             num=inputs.num,
             episode_steps=sim.n_steps,
             seconds={k: round(v, 2) for k, v in times.items()},
+            **({"attempts": inputs.attempts, "attempt": used} if inputs.attempts > 1 else {}),
         ),
     )
     if out_dir is not None:

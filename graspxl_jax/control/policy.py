@@ -178,11 +178,10 @@ def policy_controller(
         return lambda state: act(state.obs)
     if action_size is None:
         raise ValueError("a grasp-plan policy's controller needs the env's action_size")
-    planner = policy.plan_policy if policy.closed_loop else policy
     if explore is not None:
-        choose = _plan_sampler(planner, explore, std_scale)
+        choose = _plan_sampler(policy.plan_policy or policy, explore, std_scale)
     else:
-        choose = _actor(planner)
+        choose = _actor(policy.plan_policy) if policy.closed_loop else act
 
     def plan_controller(state) -> jax.Array:
         held, first = state.info["plan"], state.info["t"] == 0  # (N, P), (N,)

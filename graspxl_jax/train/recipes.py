@@ -85,8 +85,15 @@ _HAND = {
     # model for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on
     # 64 objects per chunk (its K models: 2.7 GB). The turn at 0.45 rad: at 0.6 its heading
     # error is 0.387 rad on validation (65.3 %), over the 0.35 rad bar; at 0.45 0.269 (60.9 %),
-    # at 0.3 with the smooth lift 0.174 (58.3 %).
-    "leap": {**_NO_DRAWS, "env.plan.rot_scale": 0.45, "objects.per_chunk": 64},
+    # at 0.3 with the smooth lift 0.174 (58.3 %). Its shipped run, `experiments/runs/
+    # leap-smoothmid`, adds the smoothstep lift and the 3 cm shift: 63.9 % (heading 0.269).
+    "leap": {
+        **_NO_DRAWS,
+        "env.plan.rot_scale": 0.45,
+        "objects.per_chunk": 64,
+        "env.guidance.lift_profile": "smooth",
+        "env.plan.mid_scale": 0.03,
+    },
 }
 
 

@@ -55,9 +55,11 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
         assert preset.objects == ("experiments/configs/train_65.txt",)
         assert cfg.total_steps == steps and cfg.env.plan.rot_scale == turn
         assert cfg.env.randomize.mass_low == 1.0
-        assert cfg.env.guidance.lift_profile == ("smooth" if hand == "mano" else "linear")
+        assert cfg.env.guidance.lift_profile == "smooth" and cfg.env.plan.mid_scale == 0.03
         return
     assert cfg.env.plan.rot_scale == (0.45 if hand == "leap" else 0.6)
+    # The smoothstep lift and the 3 cm shift won on validation for all but Shadow (Runs).
+    assert (cfg.env.guidance.lift_profile == "smooth") == (hand != "shadow")
     assert preset.objects == ("objects/train.txt",) and cfg.objects.per_chunk > 0
     p = cfg.ppo
     assert (p.batch_size * p.num_minibatches) % p.num_envs == 0
@@ -91,10 +93,9 @@ def _dotted(d: dict, prefix: str = "") -> dict:
     return out
 
 
-# Allegro's shipped run predates the recipe: it was started for 200 000 episodes (the policy is
-# its 102 400-episode checkpoint, the recipe's total), without windows (its 65 objects fit one)
-# and without mid-chunk progress rows. None of the three changes what it trains.
-_STORED_ONLY = {"allegro": {"total_steps", "objects.per_chunk", "log_every_steps"}}
+# Keys a shipped run's stored config may hold apart from its recipe (none now: every shipped
+# run was started with `--recipe shipped`).
+_STORED_ONLY: dict[str, set[str]] = {}
 
 
 @pytest.mark.parametrize("hand", ["mano", "shadow", "faive", "allegro", "leap"])

@@ -70,11 +70,15 @@ _HAND = {
         "total_steps": 40_960,
         "curriculum.chunk_steps": 20_480,
     },
-    # Allegro's, `experiments/runs/allegro-plan`: 102 400 episodes on 65 objects, the turn at
-    # 0.2 rad (61.6 % on validation; the training split with the draws: 61.3 % at 51 200).
+    # Allegro's, `experiments/runs/allegro-smoothmid`: 65 objects, the turn at 0.2 rad, the
+    # smoothstep lift and the 3 cm shift, 102 400 episodes (the policy: its 61 440-episode
+    # checkpoint, 65.7 % on validation; `allegro-plan` without the two changes: 61.6 % at
+    # 102 400; the training split with the draws: 61.3 % at 51 200).
     "allegro": {
         **_NO_DRAWS,
         "env.plan.rot_scale": 0.2,
+        "env.guidance.lift_profile": "smooth",
+        "env.plan.mid_scale": 0.03,
         "total_steps": 102_400,
         "curriculum.chunk_steps": 20_480,
     },

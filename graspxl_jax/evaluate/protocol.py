@@ -407,18 +407,23 @@ def evaluate(
     batches = [trials[i : i + max_worlds] for i in range(0, len(trials), max_worlds)]
     start = time.perf_counter()
     bar = tqdm(total=n_steps * len(batches), unit="step", desc="evaluate", disable=not progress)
-    fingerprint = batch_fingerprint(
-        resume_key,
-        hand,
-        objects,
-        cfg,
-        trials,
-        seed,
-        max_worlds=max_worlds,
-        given=sorted(given),
-        scene=dataclasses.asdict(scene_config),
-        backend=backend,
-    )
+
+    def fingerprint_of(these: Sequence[Trial], **more) -> str:
+        return batch_fingerprint(
+            resume_key,
+            hand,
+            objects,
+            cfg,
+            these,
+            seed,
+            max_worlds=max_worlds,
+            given=sorted(given),
+            scene=dataclasses.asdict(scene_config),
+            backend=backend,
+            **more,
+        )
+
+    fingerprint = fingerprint_of(trials)
     paths = [
         None if resume_dir is None else pathlib.Path(resume_dir) / f"batch-{i:04d}.npz"
         for i in range(len(batches))
@@ -489,20 +494,7 @@ def evaluate(
         retry = [trials[i] for i in failed]
         chunks = [retry[i : i + max_worlds] for i in range(0, len(retry), max_worlds)]
         bar.total += n_steps * len(chunks)
-        fp = batch_fingerprint(
-            resume_key,
-            hand,
-            objects,
-            cfg,
-            retry,
-            seed,
-            max_worlds=max_worlds,
-            given=sorted(given),
-            scene=dataclasses.asdict(scene_config),
-            backend=backend,
-            attempt=attempt,
-            retry=retry_key,
-        )
+        fp = fingerprint_of(retry, attempt=attempt, retry=retry_key)
         chunk_paths = [
             None
             if resume_dir is None

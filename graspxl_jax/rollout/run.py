@@ -311,10 +311,10 @@ def retry(inputs: Inputs, sim: Simulator, asset, objective, frames: dict, progre
 
     Each later attempt compiles the batch with that attempt's drawing controller and reruns
     all its worlds; only the failed ones take its frames."""
-    used = [0] * sim.env.n_worlds
+    n = sim.env.n_worlds
+    used = [0] * n
     cfg = inputs.config
     hold_end, lift = episode_steps(cfg, with_lift=False), float(cfg.success.lift)
-    n = sim.env.n_worlds
     for attempt in range(1, inputs.attempts):
         lost = outcomes({k: frames[k][1:] for k in RECORD_KEYS}, hold_end, lift) != "success"
         if not lost.any():

@@ -379,8 +379,8 @@ def test_version_1_configs_read_back_version_1_physics():
 def test_shipped_policies_keep_the_physics_they_trained_in(hand):
     """A shipped policy's stored config reads back at the physics it trained in, so evaluating
     it without ``--set scene.*`` never runs this version's defaults instead
-    (docs/physics_ab.md): one stored before version 2 (Allegro's: version 0) at version 1's
-    physics, a newer one (Shadow's at its doubled finger gains) as stored."""
+    (docs/physics_ab.md): one stored before version 2 at version 1's physics (none shipped
+    now), a newer one (Shadow's at its doubled finger gains) as stored."""
     manifest = REPO / "graspxl_jax" / "policies" / hand / "graspxl_manifest.json"
     stored = json.loads(manifest.read_text())["identity"]["config"]
     cfg = read_config(stored)

@@ -93,11 +93,6 @@ def _dotted(d: dict, prefix: str = "") -> dict:
     return out
 
 
-# Keys a shipped run's stored config may hold apart from its recipe (none now: every shipped
-# run was started with `--recipe shipped`).
-_STORED_ONLY: dict[str, set[str]] = {}
-
-
 @pytest.mark.parametrize("hand", ["mano", "shadow", "faive", "allegro", "leap"])
 def test_the_cpu_recipe_is_the_config_the_shipped_policy_trained_with(hand):
     """`make train HAND=<hand>` on a CPU trains what ships: the recipe's run config equals the
@@ -109,4 +104,4 @@ def test_the_cpu_recipe_is_the_config_the_shipped_policy_trained_with(hand):
     apply_overrides(cfg, preset.overrides)
     made = _dotted(cfg.to_dict())
     differ = {k for k in stored.keys() | made.keys() if stored.get(k) != made.get(k)}
-    assert differ == _STORED_ONLY.get(hand, set())
+    assert differ == set()  # every shipped run was started with `--recipe shipped`

@@ -141,6 +141,18 @@ class ControllerChoice:
         policy, or a closed loop on one), whose later attempts at a trial draw other plans."""
         return self.policy is not None and (self.policy.plans or self.policy.closed_loop)
 
+    def check_attempts(self, attempts: int) -> None:
+        """Refuse ``--attempts`` above 1 for a controller that draws no other plan.
+
+        Raises:
+          GraspXLError: ``attempts`` > 1 and not `draws_plans`.
+        """
+        if attempts > 1 and not self.draws_plans:
+            raise GraspXLError(
+                f"--attempts {attempts}: only a policy that chooses a grasp plan draws another "
+                f"one for a retry; {self.name} acts the same every time"
+            )
+
     def make(self, env: WorldBatch, explore=None) -> Controller:
         """The batched controller for ``env``; with ``explore`` (``(N, 2)`` PRNG keys, one per
         world) its plans are drawn from the policy's distribution (`policy_controller`).

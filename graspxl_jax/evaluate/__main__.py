@@ -111,11 +111,7 @@ def run(args) -> dict:
     if args.per_object < 0 or args.max_worlds < 1 or args.attempts < 1:
         raise GraspXLError("--per-object must be >= 0, --max-worlds and --attempts >= 1")
     choice = controller_of(args)
-    if args.attempts > 1 and not choice.draws_plans:
-        raise GraspXLError(
-            f"--attempts {args.attempts}: only a policy that chooses a grasp plan draws "
-            f"another one for a retry; {choice.name} acts the same every time"
-        )
+    choice.check_attempts(args.attempts)
     if choice.warning:
         print(choice.warning, file=sys.stderr)
     cfg, scene = choice.configs(args.set, control.LIFT_STEPS)

@@ -180,11 +180,7 @@ def check_inputs(
         raise GraspXLError(f"--attempts must be an integer, got {attempts!r}")
     if not 1 <= attempts <= MAX_ATTEMPTS:
         raise GraspXLError(f"--attempts must be in [1, {MAX_ATTEMPTS}], got {attempts}")
-    if attempts > 1 and not choice.draws_plans:
-        raise GraspXLError(
-            f"--attempts {attempts}: only a policy that chooses a grasp plan draws another one "
-            f"for a retry; {choice.name} acts the same every time"
-        )
+    choice.check_attempts(attempts)
     cfg, scene = choice.configs(list(overrides))
     return Inputs(
         spec,

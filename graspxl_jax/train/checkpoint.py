@@ -388,13 +388,18 @@ def read_checkpoint(path: str | pathlib.Path, hand: str | None = None) -> Stored
     return Stored(chunk, manifest, cfg, obs_size, act_size, params)
 
 
-def deterministic_actor(stored: Stored):
-    """``act(obs) -> action`` (leading axis N): the mode of the stored policy's distribution."""
-    networks = network_factory(stored.config.network)(
+def _networks(stored: Stored):
+    """The stored policy's PPO networks, observations normalised."""
+    return network_factory(stored.config.network)(
         stored.observation_size,
         stored.action_size,
         preprocess_observations_fn=running_statistics.normalize,
     )
+
+
+def deterministic_actor(stored: Stored):
+    """``act(obs) -> action`` (leading axis N): the mode of the stored policy's distribution."""
+    networks = _networks(stored)
     act = ppo_networks.make_inference_fn(networks)(stored.params, deterministic=True)
     key = jax.random.PRNGKey(0)  # unused by a deterministic policy
     return lambda obs: act(obs, key)[0]
@@ -405,11 +410,7 @@ def sampling_actor(stored: Stored, std_scale: float):
     tanh-normal distribution with its std times ``std_scale``, ``tanh(loc + std_scale * std *
     noise)`` for standard-normal ``noise`` ``(N, U)``; noise 0 gives the deterministic actor's
     mode, ``tanh(loc)``."""
-    networks = network_factory(stored.config.network)(
-        stored.observation_size,
-        stored.action_size,
-        preprocess_observations_fn=running_statistics.normalize,
-    )
+    networks = _networks(stored)
     normalizer, policy = stored.params[0], stored.params[1]
 
     def act(obs, noise):

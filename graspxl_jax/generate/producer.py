@@ -81,6 +81,11 @@ class Producer:
     def __iter__(self) -> Iterator[BatchInputs]:
         while True:
             kind, item = self._queue.get()
+            if kind != "ok":
+                # The thread's last frame still holds jax arrays: let it free them now, not
+                # while the interpreter shuts down (jaxlib aborts the process if an array's
+                # storage is freed on a thread that finalization is stopping).
+                self._thread.join()
             if kind == "end":
                 return
             if kind == "error":

@@ -72,8 +72,9 @@ _HAND = {
     },
     # Allegro's, `experiments/runs/allegro-smoothmid`: 65 objects, the turn at 0.2 rad, the
     # smoothstep lift and the 3 cm shift, 102 400 episodes (the policy: its 61 440-episode
-    # checkpoint, 65.7 % on validation; `allegro-plan` without the two changes: 61.6 % at
-    # 102 400; the training split with the draws: 61.3 % at 51 200).
+    # checkpoint, 65.7 % on validation, against 64.8 / 63.7 % at 81 920 / 102 400; `allegro-plan`
+    # without the two changes: 61.6 % at 102 400; the training split with the draws: 61.3 % at
+    # 51 200).
     "allegro": {
         **_NO_DRAWS,
         "env.plan.rot_scale": 0.2,

@@ -73,14 +73,11 @@ def pick_trials(hand: str, n: int) -> list[dict]:
 
 def run_native(hand: str, picked: list[dict]):
     """The picked trials on native physics, every step's full state kept."""
-    import jax
-    from slip_diagnosis import _native, object_key
+    from slip_diagnosis import native_worlds, object_key, rollout_kept
 
     from graspxl_jax import control
-    from graspxl_jax.env import build_worlds, episode_steps
-    from graspxl_jax.env.worlds import fitted_scene_config
-    from graspxl_jax.evaluate import data, metrics
-    from graspxl_jax.evaluate.protocol import Trial, _chunk_length, build_objectives
+    from graspxl_jax.evaluate import data
+    from graspxl_jax.evaluate.protocol import Trial, build_objectives
 
     sources = sorted({p["object"] for p in picked})
     objects, skipped = data.prepare_objects(data.resolve_sources(sources))
@@ -88,46 +85,10 @@ def run_native(hand: str, picked: list[dict]):
     where = {object_key(s): k for k, (s, _) in enumerate(objects)}
     trials = [Trial(where[object_key(p["object"])], p["trial"]) for p in picked]
     choice = control.shipped(hand)
-    cfg, scene = choice.configs((), control.LIFT_STEPS)
+    env, cfg = native_worlds(choice, objects, trials)
     assets = [a for _, a in objects]
-    scene = fitted_scene_config(scene, assets)
-    env = build_worlds(
-        choice.spec,
-        assets,
-        len(trials),
-        cfg,
-        scene=scene,
-        assignment=np.array([t.object for t in trials]),
-        backend="native",
-        threads=1,
-    )
     objective = build_objectives(env, trials, objects, SEED)
-    act = choice.make(env)
-    n_steps = episode_steps(cfg, with_lift=True)
-    chunk = _chunk_length(n_steps)
-
-    def keep(s):
-        d = _native(s)
-        return dict(state=d.state, warm=d.warmstart, ctrl=d.ctrl)
-
-    def advance(state):
-        def body(s, _):
-            s = env.step(s, act(s))
-            return s, ({k: s.metrics[k] for k in metrics.RECORD_KEYS}, keep(s))
-
-        return jax.lax.scan(body, state, None, length=chunk)
-
-    advance = jax.jit(advance)
-    state = jax.jit(env.reset_to)(jax.random.PRNGKey(SEED), objective)
-    rec, kept = [], [jax.tree.map(lambda x: np.asarray(x)[None], keep(state))]
-    for _ in range(n_steps // chunk):
-        state, (m, k) = advance(state)
-        rec.append(jax.tree.map(np.asarray, m))
-        kept.append(jax.tree.map(np.asarray, k))
-    recorded = {key: np.concatenate([r[key] for r in rec]) for key in metrics.RECORD_KEYS}
-    kept = {key: np.concatenate([k[key] for k in kept]) for key in kept[0]}
-    hold_end = episode_steps(cfg, with_lift=False)
-    outcome = metrics.outcomes(recorded, hold_end, float(cfg.success.lift))
+    _, kept, outcome, hold_end = rollout_kept(env, choice.make(env), objective, cfg)
     return env, kept, outcome, hold_end, float(cfg.success.lift), assets
 
 
@@ -254,50 +215,23 @@ def run(
             mjx_baseline=p["mjx_outcome"],
             native_rerun=str(outcome[w]),
         )
+        asset = assets[int(env.object_index[w])]
         for start in starts:
             t = {"reset": 0, "hold_end": hold_end}[start]
-            ctrls = kept["ctrl"][t + 1 :, w]
-            zn, nn = step_native(
-                m,
-                kept["state"][t, w],
-                kept["warm"][t, w],
-                ctrls,
-                n_sub,
-                geom_link,
-                geom_object,
-                body,
-            )
-            row[f"{start}/native"] = _result(zn, nn, z0, trajectories)
+            args = (kept["state"][t, w], kept["warm"][t, w], kept["ctrl"][t + 1 :, w], n_sub)
+            args += (geom_link, geom_object, body)
+            row[f"{start}/native"] = _result(*step_native(m, *args), z0, trajectories)
             for v in native_variants:
                 field, flag = NATIVE_VARIANTS[v]
                 setattr(m.opt, field, getattr(m.opt, field) | flag)
                 try:
-                    zn, nn = step_native(
-                        m,
-                        kept["state"][t, w],
-                        kept["warm"][t, w],
-                        ctrls,
-                        n_sub,
-                        geom_link,
-                        geom_object,
-                        body,
-                    )
+                    pos, contacts = step_native(m, *args)
                 finally:
                     setattr(m.opt, field, getattr(m.opt, field) & ~flag)
-                row[f"{start}/native-{v}"] = _result(zn, nn, z0, trajectories)
+                row[f"{start}/native-{v}"] = _result(pos, contacts, z0, trajectories)
             for v in variants:
-                zm, nm = step_mjx(
-                    mjx_model(env, assets[int(env.object_index[w])]),
-                    kept["state"][t, w],
-                    kept["warm"][t, w],
-                    ctrls,
-                    n_sub,
-                    geom_link,
-                    geom_object,
-                    body,
-                    VARIANTS[v],
-                )
-                row[f"{start}/mjx-{v}"] = _result(zm, nm, z0, trajectories)
+                pos, contacts = step_mjx(mjx_model(env, asset), *args, VARIANTS[v])
+                row[f"{start}/mjx-{v}"] = _result(pos, contacts, z0, trajectories)
         rows.append(row)
         print(json.dumps(row), flush=True)
     (out / f"{hand}{suffix}.json").write_text(json.dumps(dict(lift=lift, trials=rows), indent=1))

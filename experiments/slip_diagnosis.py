@@ -131,34 +131,58 @@ def evaluate_kept(hand: str, controller: str):
       ``(T + 1, N, 2 * nstate)`` uint32 (the reset first), ``warm`` ``(T + 1, N, 2 * nv)``,
       ``ctrl`` ``(T + 1, N, nu)`` (row t + 1: the targets of step t).
     """
-    import jax
-
     from graspxl_jax import control
-    from graspxl_jax.env import build_worlds, episode_steps
-    from graspxl_jax.env.worlds import fitted_scene_config
-    from graspxl_jax.evaluate import data, metrics
-    from graspxl_jax.evaluate.protocol import _chunk_length, build_objectives, plan_trials
+    from graspxl_jax.evaluate import data
+    from graspxl_jax.evaluate.protocol import build_objectives, plan_trials
 
     choice = control.shipped(hand) if controller == "shipped" else control.build(controller, hand)
-    cfg, scene = choice.configs((), control.LIFT_STEPS)
     objects, skipped = data.prepare_objects(data.resolve_sources([str(VALIDATION)]))
     if skipped:
         print(f"skipped {len(skipped)} objects", file=sys.stderr)
     trials = plan_trials(len(objects), PER_OBJECT)
+    env, cfg = native_worlds(choice, objects, trials)
+    objective = build_objectives(env, trials, objects, SEED)
+    recorded, kept, outcome, hold_end = rollout_kept(env, choice.make(env), objective, cfg)
+    n_sub = env.unwrapped.physics._n_substeps
+    return env, objects, trials, recorded, kept, outcome, n_sub, hold_end
+
+
+def native_worlds(choice, objects, trials):
+    """One native world (1 thread) per trial, as the evaluation builds them: ``(env, cfg)``."""
+    from graspxl_jax import control
+    from graspxl_jax.env import build_worlds
+    from graspxl_jax.env.worlds import fitted_scene_config
+
+    cfg, scene = choice.configs((), control.LIFT_STEPS)
     assets = [a for _, a in objects]
-    scene = fitted_scene_config(scene, assets)
     env = build_worlds(
         choice.spec,
         assets,
         len(trials),
         cfg,
-        scene=scene,
+        scene=fitted_scene_config(scene, assets),
         assignment=np.array([t.object for t in trials]),
         backend="native",
         threads=1,
     )
-    objective = build_objectives(env, trials, objects, SEED)
-    act = choice.make(env)
+    return env, cfg
+
+
+def rollout_kept(env, act, objective, cfg):
+    """Roll out the protocol's episodes of a native ``env`` under ``act``, keeping every step.
+
+    Returns:
+      ``(recorded, kept, outcome, hold_end)``: the `metrics.RECORD_KEYS` rows ``(T, N)``,
+      kept ``state`` ``(T + 1, N, 2 * nstate)`` uint32 (the reset first), ``warm``
+      ``(T + 1, N, 2 * nv)``, ``ctrl`` ``(T + 1, N, nu)`` (row t + 1: the targets of step t),
+      each world's outcome, and the grasp + hold steps.
+    """
+    import jax
+
+    from graspxl_jax.env import episode_steps
+    from graspxl_jax.evaluate import metrics
+    from graspxl_jax.evaluate.protocol import _chunk_length
+
     n_steps = episode_steps(cfg, with_lift=True)
     chunk = _chunk_length(n_steps)
 
@@ -184,8 +208,7 @@ def evaluate_kept(hand: str, controller: str):
     kept = {key: np.concatenate([k[key] for k in kept]) for key in kept[0]}
     hold_end = episode_steps(cfg, with_lift=False)
     outcome = metrics.outcomes(recorded, hold_end, float(cfg.success.lift))
-    n_sub = env.unwrapped.physics._n_substeps
-    return env, objects, trials, recorded, kept, outcome, n_sub, hold_end
+    return recorded, kept, outcome, hold_end
 
 
 # --- the replay -----------------------------------------------------------------------------

@@ -7,7 +7,7 @@ sample of trials both engines lift, re-runs them on native physics keeping every
 full state, and then, from the native state at a chosen step, steps the rest of the episode
 **open loop** (the native run's own actuator targets) in plain MuJoCo and in MJX. Where native
 holds and MJX drops from the very same state and targets, the engines' contact models differ;
-where both hold, the MJX failure came from an earlier divergence of the grasp. ``--variant``
+where both hold, the MJX failure came from an earlier divergence of the grasp. ``--variants``
 re-runs the MJX side with a changed option (solver iterations, ...).
 
     python experiments/mjx_parity.py run allegro --n 8 --starts hold_end \
@@ -109,7 +109,7 @@ def step_native(m, state, warm, ctrls, n_sub, geom_link, geom_object, body):
     d = mujoco.MjData(m)
     mujoco.mj_setState(m, d, state.view(np.float64), mujoco.mjtState.mjSTATE_FULLPHYSICS)
     d.qacc_warmstart[:] = warm.view(np.float64)
-    z, n = [], []
+    pos, n = [], []
     for c in ctrls:
         d.ctrl[:] = c
         for _ in range(n_sub):
@@ -119,9 +119,9 @@ def step_native(m, state, warm, ctrls, n_sub, geom_link, geom_object, body):
         hand_obj = ((geom_link[g[:, 0]] >= 0) & geom_object[g[:, 1]]) | (
             (geom_link[g[:, 1]] >= 0) & geom_object[g[:, 0]]
         )
-        z.append(d.xpos[body].copy())
+        pos.append(d.xpos[body].copy())
         n.append(int((hand_obj & (dist < 0)).sum()))
-    return np.array(z), np.array(n)
+    return np.array(pos), np.array(n)
 
 
 def mjx_model(env, asset):
@@ -139,25 +139,25 @@ def mjx_model(env, asset):
 
 
 def step_mjx(m, state, warm, ctrls, n_sub, geom_link, geom_object, body, variant: dict):
-    """The same in MJX (jax impl, float32) from the same state."""
+    """The same in MJX (jax impl; float32, or float64 under x64) from the same state, with
+    ``variant``'s option changes (`VARIANTS`) made to ``m`` first."""
     import jax
     import jax.numpy as jnp
     import mujoco
     from mujoco import mjx
 
-    m2 = m
     for key, value in variant.items():
         field = key.split(".")[1]
         if field in ("iterations", "ls_iterations"):
-            setattr(m2.opt, field, int(getattr(m2.opt, field) * value))
+            setattr(m.opt, field, int(getattr(m.opt, field) * value))
         else:
-            setattr(m2.opt, field, value)
-    d = mujoco.MjData(m2)
-    mujoco.mj_setState(m2, d, state.view(np.float64), mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            setattr(m.opt, field, value)
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, state.view(np.float64), mujoco.mjtState.mjSTATE_FULLPHYSICS)
     d.qacc_warmstart[:] = warm.view(np.float64)
-    mujoco.mj_forward(m2, d)
-    mm = mjx.put_model(m2)
-    dd = mjx.put_data(m2, d)
+    mujoco.mj_forward(m, d)
+    mm = mjx.put_model(m)
+    dd = mjx.put_data(m, d)
     gl, go = jnp.asarray(geom_link), jnp.asarray(geom_object)
 
     @jax.jit
@@ -169,12 +169,12 @@ def step_mjx(m, state, warm, ctrls, n_sub, geom_link, geom_object, body, variant
         hand_obj = ((gl[g1] >= 0) & go[g2]) | ((gl[g2] >= 0) & go[g1])
         return dd, dd.xpos[body], (hand_obj & (con.dist < 0)).sum()
 
-    z, n = [], []
+    pos, n = [], []
     for c in ctrls:
-        dd, zi, ni = control_step(dd, jnp.asarray(c, dd.ctrl.dtype))
-        z.append(np.asarray(zi, np.float64))
-        n.append(int(ni))
-    return np.array(z), np.array(n)
+        dd, p, k = control_step(dd, jnp.asarray(c, dd.ctrl.dtype))
+        pos.append(np.asarray(p, np.float64))
+        n.append(int(k))
+    return np.array(pos), np.array(n)
 
 
 def run(

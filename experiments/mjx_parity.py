@@ -19,9 +19,9 @@ re-runs the MJX side with a changed option (solver iterations, ...).
         experiments/mjx_parity/allegro-reset-trajectories.jsonl
 
 Each run re-runs its trials natively (~40 s) and compiles MJX once per trial and variant (about
-a minute a trial on one CPU thread). The committed results were renamed after their start
-(``-hold_end``, ``-reset``); the trajectories file holds the first four lost trials' rows, as
-printed.
+a minute a trial on one CPU thread; LEAP about two). Allegro's committed results were renamed
+after their start (``-hold_end``, ``-reset``), and its trajectories file holds the first four
+lost trials' rows, as printed; ``leap.json`` is ``run leap --n 6 --starts hold_end reset``.
 """
 
 from __future__ import annotations

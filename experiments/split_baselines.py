@@ -3,6 +3,7 @@ and its guidance alone on the validation and the test split, with 95 % confidenc
 
     python experiments/split_baselines.py run experiments/baselines/<commit>
     python experiments/split_baselines.py table experiments/baselines/<commit>
+    python experiments/split_baselines.py mix experiments/baselines/<commit>
 
 ``run`` writes one ``python -m graspxl_jax.evaluate --json`` file per split, hand and controller
 (``<split>-<hand>-<controller>.json``): the split's list (``objects/validation.txt``,
@@ -11,7 +12,10 @@ Finished files are kept, and each evaluation keeps its finished batches (``--res
 an interrupted run goes on where it stopped. ``table`` prints the markdown table of
 docs/evaluation.md: success rate with its 95 % interval, the objective errors over all trials
 (as issue 47's bar counts them), the share of "dropped" trials. The evaluations' batch folders
-(``batches/``, for resuming) are not committed.
+(``batches/``, for resuming) are not committed. ``mix`` prints each shipped policy's success by
+source (procedural families, pybullet blobs, YCB and GSO scans) on both splits, and validation's
+success re-weighted to test's share of trials from each source: how much of the gap between the
+splits is their different mix of sources.
 
 The interval is a cluster bootstrap over objects (2000 resamples of the split's objects with
 replacement, each taking all its trials; the 2.5th and 97.5th percentiles of the success rate):
@@ -142,6 +146,49 @@ def table(folder: pathlib.Path) -> str:
     return "\n".join(lines)
 
 
+def source(name: str) -> str:
+    """The source an object (an evaluation's object key) comes from: ``procedural``,
+    ``pybullet``, ``ycb``, ``gso`` or ``other``."""
+    if name.startswith("procedural:"):
+        return "procedural"
+    return next((s for s in ("pybullet", "ycb", "gso") if s in name), "other")
+
+
+def mix(folder: pathlib.Path, controller: str = "shipped") -> str:
+    """The markdown table of `mix` (module docstring) for ``controller``'s files in ``folder``."""
+    names = ("procedural", "pybullet", "ycb", "gso")
+    lines = [
+        "| hand | split | " + " | ".join(f"{n} (trials)" for n in names)
+        + " | all | validation at test's mix |",
+        "|---|---|" + "---|" * (len(names) + 2),
+    ]  # fmt: skip
+    for hand in HANDS:
+        rates = {}
+        for split in SPLITS:
+            path = folder / f"{split}-{hand}-{controller}.json"
+            if not path.exists():
+                continue
+            trials = json.loads(path.read_text())["trials"]
+            by = {n: [t["success"] for t in trials if source(t["object"]) == n] for n in names}
+            rates[split] = {n: (float(np.mean(v)), len(v)) for n, v in by.items() if v}
+            cells = [
+                f"{100 * rates[split][n][0]:.1f} % ({rates[split][n][1]})"
+                if n in rates[split] else "-"
+                for n in names
+            ]  # fmt: skip
+            mixed = ""
+            if split == "test" and "validation" in rates:
+                val, test = rates["validation"], rates[split]
+                shared = [n for n in test if n in val]
+                total = sum(test[n][1] for n in shared)
+                mixed = f"{100 * sum(val[n][0] * test[n][1] for n in shared) / total:.1f} %"
+            overall = 100 * float(np.mean([t["success"] for t in trials]))
+            lines.append(
+                f"| {hand} | {split} | " + " | ".join(cells) + f" | {overall:.1f} % | {mixed} |"
+            )
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -165,6 +212,9 @@ def main(argv=None) -> int:
     r.add_argument("--backend", default="native", choices=("native", "mjx"))
     t = sub.add_parser("table", help="print the table of a folder")
     t.add_argument("folder", type=pathlib.Path)
+    m = sub.add_parser("mix", help="success by source on both splits (module docstring)")
+    m.add_argument("folder", type=pathlib.Path)
+    m.add_argument("--controller", default="shipped")
     args = p.parse_args(argv)
     if args.command == "run":
         controllers = {c: {**CONTROLLERS, **ATTEMPTS}[c] for c in args.controllers}
@@ -172,6 +222,8 @@ def main(argv=None) -> int:
             name, _, path = item.partition("=")
             controllers[name] = ["--policy", path]
         run(args.out, args.splits, args.hands, controllers, args.backend)
+    elif args.command == "mix":
+        print(mix(args.folder, args.controller))
     else:
         print(table(args.folder))
     return 0

@@ -274,3 +274,104 @@ def test_two_processes_as_two_hosts(reference, inputs):
     assert [r["sequence"] for r in read_index(out)] == [
         r["sequence"] for r in read_index(reference)
     ]
+
+
+class _Drawing:
+    """The PD baseline standing in for a grasp-plan policy: it "draws plans" (takes
+    ``explore``, ignoring the keys), so a generation with attempts can run on the tiny hand."""
+
+    def __init__(self, choice):
+        self._choice = choice
+
+    def __getattr__(self, name):
+        return getattr(self._choice, name)
+
+    def make(self, env, explore=None):
+        return self._choice.make(env)
+
+
+def test_attempts_rerun_only_failed_sequences_and_keep_their_first_success():
+    """`retry_batch` with a stand-in program: which worlds succeed at which attempt is told by
+    the explore keys it is given, so the test also checks that world k's keys are its own
+    sequence's `retry_keys` (padding worlds: world 0's)."""
+    import types
+
+    from graspxl_jax.evaluate.objectives import retry_keys
+    from graspxl_jax.generate.run import Job, retry_batch
+
+    n, n_worlds, seed, steps = 3, 4, 7, 5
+    ids, trials = np.array(["a", "a", "b"]), np.array([0, 1, 0], np.int32)
+    wins = {0: {1}, 1: {0}, 2: {0, 2}}  # attempt -> the real worlds that succeed at it
+    pad = [0, 1, 2, 0]
+
+    def frames_of(attempt):
+        win = np.array([w in wins.get(attempt, set()) for w in pad], np.float32)
+        return dict(
+            success=np.tile(win, (steps + 1, 1)),
+            action=np.full((steps + 1, n_worlds, 2), float(attempt), np.float32),
+        )
+
+    ran = []
+
+    def run(env, keys, objective, explore=None):
+        attempt = next(
+            a
+            for a in range(1, 5)
+            if np.array_equal(explore, retry_keys(seed, list(ids[pad]), list(trials[pad]), a))
+        )
+        ran.append(attempt)
+        return frames_of(attempt)
+
+    job = types.SimpleNamespace(attempts=4, seed=seed)
+    inputs = types.SimpleNamespace(
+        sequence=np.arange(n), keys=np.zeros((n_worlds, 2)), object_id=ids, trial=trials,
+        env=None, objective=None,
+    )  # fmt: skip
+    frames, stats = frames_of(0), {}
+    used = retry_batch(job, inputs, types.SimpleNamespace(run=run), frames, stats)
+    # World 1 won at once, 0 at attempt 1, 2 at attempt 2 (0 again there: its attempt 1
+    # kept); attempt 3 ran for nobody: all had won.
+    np.testing.assert_array_equal(used, [1, 0, 2])
+    assert ran == [1, 2]
+    np.testing.assert_array_equal(frames["success"][-1, :n], [1, 1, 1])
+    np.testing.assert_array_equal(frames["action"][0, :n, 0], [1, 0, 2])
+    assert stats["attempts"] == dict(max=4, episodes=3 + 2 + 1, succeeded_at=[1, 1, 1, 0])
+    assert Job.__dataclass_fields__["attempts"].default == 1
+
+
+def test_attempts_dataset_records_them(inputs, tmp_path):
+    """A real generation with ``attempts`` (the tiny hand lifts nothing in its 8 steps, so
+    every sequence takes all its attempts): the identity, the shards and the index say so."""
+    from graspxl_jax import control
+    from graspxl_jax.generate.run import Job, generate
+    from graspxl_jax.generate.shards import ATTEMPT_FIELD
+
+    tmp, _ = inputs
+    choice = control.build("policy", HAND, "pd")
+    cfg, scene = choice.configs(SHORT[1:])
+    sources = (str(tmp / "box_a.obj"), str(tmp / "box_b.obj"))
+    job = Job(
+        ShardLayout(sources, 2, 2, 2), choice.spec, 1, cfg, _Drawing(choice), 0,
+        tmp_path / "attempts", "native", 1, scene, attempts=3,
+    )  # fmt: skip
+    summary = generate(job, cache_dir=tmp / "cache", progress=False)
+    assert summary["attempts"] == dict(max=3, episodes=4 * 3, succeeded_at=[0, 0, 0])
+    ident = json.loads((job.out / "dataset.json").read_text())
+    assert ident["attempts"] == 3 and ident["fields"]["index"][-1] == ATTEMPT_FIELD
+    assert read_shard(shard_path(job.out, 0))[ATTEMPT_FIELD].tolist() == [0, 0]
+    assert [r[ATTEMPT_FIELD] for r in read_index(job.out)] == [0, 0, 0, 0]
+    assert not any(r["success"] for r in read_index(job.out))
+
+
+def test_attempts_refused_for_a_controller_that_draws_no_plan(inputs, tmp_path, capsys):
+    _, args = inputs
+    out = ["--out", str(tmp_path / "x")]
+    for attempts, message in [
+        ("2", "the pd baseline acts the same every time"),
+        ("9", "--attempts must be in [1, 8]"),
+        ("0", "--attempts must be in [1, 8]"),
+    ]:
+        assert main([*args, *out, "--attempts", attempts]) == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()

@@ -81,7 +81,8 @@ def rollout_bench(
     ids = [assets[i % n_objects].id for i in range(n)]
     keys = sequence_keys(seed, ids, [i // n_objects for i in range(n)])
     objective = make_sampler(cfg, env.unwrapped.hand_extent)(keys, env.objects)
-    program = Program(env, pd_controller(scene, cfg), n_steps, mesh)
+    pd = pd_controller(scene, cfg)
+    program = Program(env, lambda env, explore: pd, n_steps, mesh)
     times, success = [], None
     for i in range(repeats + 1):
         with exclusive(timing_lock if i else None):

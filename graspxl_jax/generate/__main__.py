@@ -1,6 +1,6 @@
 """``python -m graspxl_jax.generate [--policy DIR|shipped|pd] --objects SRC... --per-object K
 --out DIR [--shard-size S] [--batch B] [--ray [ADDRESS]] [--seed S] [--hand H]
-[--set key=value ...]``.
+[--attempts A] [--set key=value ...]``.
 
 Generates a grasp-motion dataset: prepares the objects (local pool or Ray), samples K
 objectives per object, rolls out grasp + hold + lift sequences in device batches sharded over
@@ -54,6 +54,12 @@ class GenerateOptions(SetOption, PrepareOptions, BackendOptions, ProgressOption)
         None, metavar="B", help="sequences per device batch, a multiple of S (default S)"
     )
     seed: int = option(0, help="objective seed")
+    attempts: int = option(
+        1,
+        metavar="A",
+        help="episodes a sequence may take (1-8): a grasp-plan policy reruns each failed "
+        "sequence with a plan drawn from its distribution and keeps its first success",
+    )
     pieces: int = option(
         8, metavar="P", help="object piece slots of the scene (objects with more fail)"
     )
@@ -139,14 +145,18 @@ def run(args) -> dict:
     from graspxl_jax.generate.layout import ShardLayout
     from graspxl_jax.generate.run import Job, generate, print_summary
     from graspxl_jax.physics import resolve_backend
+    from graspxl_jax.rollout.run import MAX_ATTEMPTS
 
     _check(args)
+    if not 1 <= args.attempts <= MAX_ATTEMPTS:
+        raise GraspXLError(f"--attempts must be in [1, {MAX_ATTEMPTS}], got {args.attempts}")
     process, n_processes, barrier = _distributed(args)
     enable_compile_cache()  # reruns and other hosts reuse compiles
     if args.policy == control.SHIPPED:
         choice = control.shipped(args.hand)  # never the PD fallback
     else:
         choice = control.build("policy", args.hand, args.policy)  # "pd": the PD baseline
+    choice.check_attempts(args.attempts)
     hand = choice.spec
     cfg, scene = choice.configs(args.set)
     resolved = resolve_sources(args.objects, args.data_root)
@@ -169,6 +179,7 @@ def run(args) -> dict:
         backend,
         args.threads,
         scene,
+        args.attempts,
     )
     summary = generate(
         job,

@@ -22,7 +22,6 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from graspxl_jax.control import Controller
 from graspxl_jax.env import WorldBatch
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError
@@ -86,13 +85,15 @@ class Program:
 
     Args:
       template: a batch of the structure (its arrays are never used, only its layout).
-      controller: batched state -> ``(N, U)`` actions (its constants must not depend on the
-        batch's objects: true of the PD baseline and of policies).
+      make: ``make(env, explore) -> controller`` (`graspxl_jax.control.ControllerChoice.make`),
+        called while tracing: batched state -> ``(N, U)`` actions, with ``explore`` None (the
+        mode) or ``(N, 2)`` traced keys (a later attempt's drawn plans). Its constants must not
+        depend on the batch's objects: true of the baselines and of policies.
       n_steps: T control steps per sequence.
       mesh: the devices (`world_mesh`).
     """
 
-    def __init__(self, template: WorldBatch, controller: Controller, n_steps: int, mesh: Mesh):
+    def __init__(self, template: WorldBatch, make, n_steps: int, mesh: Mesh):
         self.n_steps, self.chunk, self.mesh = n_steps, chunk_length(n_steps), mesh
         # Native: the compiled callback steps the template's physics, which takes each
         # batch's models before the batch runs (`run`); the handles are object indices.
@@ -107,8 +108,9 @@ class Program:
             state = env.reset_to(keys, objective)
             return state, _kept(frame_of(env, state, zeros))
 
-        def advance(model_v, objects_v, state):
+        def advance(model_v, objects_v, state, explore):
             env = _view(template, model_v, objects_v)
+            controller = make(env, explore)  # None: one compile; keys: a second one
 
             def body(s, _):
                 a = controller(s)
@@ -131,13 +133,17 @@ class Program:
         per_world = jax.device_put((env.objects, keys, objective), world)
         return model_v, *per_world
 
-    def run(self, env: WorldBatch, keys: jax.Array, objective: Objective) -> dict[str, np.ndarray]:
+    def run(
+        self, env: WorldBatch, keys: jax.Array, objective: Objective, explore=None
+    ) -> dict[str, np.ndarray]:
         """Roll out every world of ``env`` for T steps.
 
         Args:
           env: a batch of this program's structure (N worlds).
           keys: ``(N, 2)`` reset keys (kept in ``state.info``).
           objective: leaves ``(N, ...)``.
+          explore: None (the controller's mode), or ``(N, 2)`` keys of a later attempt's
+            drawn plans (`graspxl_jax.evaluate.objectives.retry_keys`).
 
         Returns:
           Every key of `FRAME_FIELDS` and `STEP_KEYS`, time-major NumPy ``(T + 1, N, ...)``.
@@ -145,10 +151,12 @@ class Program:
         if self._native is not None:
             self._native.use_models(env.unwrapped.physics.models)
         model_v, objects_v, keys, objective = self._place(env, keys, objective)
+        if explore is not None:
+            explore = jax.device_put(explore, NamedSharding(self.mesh, PartitionSpec(AXIS)))
         state, first = self._start(model_v, objects_v, keys, objective)
         parts = [first]
         for _ in range(self.n_steps // self.chunk):
-            state, frames = self._advance(model_v, objects_v, state)
+            state, frames = self._advance(model_v, objects_v, state, explore)
             parts.append(frames)
         host = [jax.tree.map(np.asarray, p) for p in parts]  # one sync at the end
         out = {k: np.concatenate([host[0][k][None]] + [h[k] for h in host[1:]]) for k in host[0]}
@@ -158,10 +166,9 @@ class Program:
 class Programs:
     """One `Program` per batch structure, made on first use."""
 
-    def __init__(self, controller_of, n_steps: int, mesh: Mesh):
-        """``controller_of(env) -> controller`` is called once, with the first batch."""
-        self._controller_of, self.n_steps, self.mesh = controller_of, n_steps, mesh
-        self._controller = None
+    def __init__(self, make, n_steps: int, mesh: Mesh):
+        """``make(env, explore) -> controller``: as `Program`'s."""
+        self._make, self.n_steps, self.mesh = make, n_steps, mesh
         self._programs: dict[tuple, Program] = {}
 
     def __len__(self) -> int:
@@ -169,9 +176,7 @@ class Programs:
 
     def get(self, env: WorldBatch) -> Program:
         """The program of ``env``'s structure."""
-        if self._controller is None:
-            self._controller = self._controller_of(env)
         key = structure_key(env)
         if key not in self._programs:
-            self._programs[key] = Program(env, self._controller, self.n_steps, self.mesh)
+            self._programs[key] = Program(env, self._make, self.n_steps, self.mesh)
         return self._programs[key]

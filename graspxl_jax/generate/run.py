@@ -37,6 +37,7 @@ from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.env.worlds import DEFAULT_BACKEND, world_scene
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
+from graspxl_jax.evaluate.objectives import retry_keys
 from graspxl_jax.generate import shards
 from graspxl_jax.generate.batch import BatchInputs, build_batch, make_sampler
 from graspxl_jax.generate.canonical import Layout
@@ -66,6 +67,10 @@ class Job:
         identity: the two backends' trajectories differ); threads: native threads.
       scene: the scene settings (``n_pieces`` is ``pieces``); None: the controller's (a
         policy's run's physics). Part of the identity where it differs from the controller's.
+      attempts: episodes a sequence may take (1 to `graspxl_jax.rollout.run.MAX_ATTEMPTS`;
+        above 1 only for a controller that draws plans): a failed sequence is rerun with a
+        plan drawn from the policy, as ``evaluate --attempts`` does, and keeps its first
+        successful attempt (`retry_batch`). Part of the identity where above 1.
     """
 
     layout: ShardLayout
@@ -78,6 +83,7 @@ class Job:
     backend: str = DEFAULT_BACKEND
     threads: int | None = None
     scene: SceneConfig | None = None
+    attempts: int = 1
 
     @property
     def n_steps(self) -> int:
@@ -111,7 +117,10 @@ def identity(job: Job) -> dict:
         n_steps=job.n_steps,
         n_sequences=job.layout.n_sequences,
         n_shards=job.layout.n_shards,
-        fields=dict(index=list(shards.INDEX_FIELDS), frames=list(shards.FRAME_FIELDS)),
+        fields=dict(
+            index=list(shards.index_fields(job.attempts)), frames=list(shards.FRAME_FIELDS)
+        ),
+        **({"attempts": job.attempts} if job.attempts > 1 else {}),  # datasets made before
     )
 
 
@@ -179,9 +188,10 @@ def check_identity(out: pathlib.Path, ident: dict) -> None:
 
 
 def _shard_arrays(
-    inputs: BatchInputs, rows: np.ndarray, frames: dict, final: dict, objective
+    inputs: BatchInputs, rows: np.ndarray, frames: dict, final: dict, objective, used=None
 ) -> dict[str, np.ndarray]:
-    """One shard's arrays from the batch's results; ``rows`` index the batch's real worlds."""
+    """One shard's arrays from the batch's results; ``rows`` index the batch's real worlds;
+    ``used``: each real world's kept attempt (`retry_batch`), None without attempts."""
     out = dict(
         sequence=inputs.sequence[rows],
         source_index=inputs.source_index[rows],
@@ -197,6 +207,8 @@ def _shard_arrays(
     for k in shards.FRAME_FIELDS:
         v = np.swapaxes(frames[k][:, rows], 0, 1)  # (n, F, ...)
         out[k] = v.astype(np.uint8) if k.startswith("contact") else v.astype(np.float32)
+    if used is not None:
+        out["attempt"] = used[rows].astype(np.int32)
     return out
 
 
@@ -360,14 +372,54 @@ def generate(
     return summary
 
 
+def retry_batch(job: Job, inputs: BatchInputs, program, frames: dict, stats: dict) -> np.ndarray:
+    """Rerun the batch's failed sequences up to ``job.attempts`` episodes each and put each
+    one's first successful attempt into ``frames`` (`Program.run`'s, ``(T + 1, N, ...)``) in
+    place; returns ``(n,)`` int, each real world's kept attempt (0: the first).
+
+    Attempt a >= 1 draws every world's plan with `retry_keys` (the sequence's object id and
+    trial, and a), as ``evaluate --attempts`` does, so a sequence's attempts never depend on
+    which others failed beside it or on the batch it is in; the whole batch is rerun (its
+    shape is fixed) and only the failed sequences that now succeed take its frames. Counts
+    the episodes and the successes per attempt in ``stats["attempts"]``."""
+    n = len(inputs.sequence)
+    n_worlds = int(np.asarray(inputs.keys).shape[0])
+    used = np.zeros(n, np.int64)
+    tally = stats.setdefault(
+        "attempts", dict(max=job.attempts, episodes=0, succeeded_at=[0] * job.attempts)
+    )
+    tally["episodes"] += n
+    won = np.asarray(frames["success"][-1, :n], bool)
+    tally["succeeded_at"][0] += int(won.sum())
+    pad = np.where(np.arange(n_worlds) < n, np.arange(n_worlds), 0)  # padding: world 0's
+    for attempt in range(1, job.attempts):
+        if won.all():
+            break
+        ids, trials = inputs.object_id[pad], inputs.trial[pad]
+        explore = retry_keys(job.seed, [str(i) for i in ids], [int(t) for t in trials], attempt)
+        again = program.run(inputs.env, inputs.keys, inputs.objective, explore)
+        tally["episodes"] += int((~won).sum())
+        take = np.flatnonzero(~won & np.asarray(again["success"][-1, :n], bool))
+        for k in frames:
+            frames[k][:, take] = again[k][:, take]
+        used[take] = attempt
+        won[take] = True
+        tally["succeeded_at"][attempt] += len(take)
+    return used
+
+
 def _write_batch(job, inputs: BatchInputs, done, programs, scene, stats, bar, pause):
     """Roll out one batch (unless it has no usable object) and write its missing shards."""
     layout = job.layout
     stats["failed_objects"] = stats.get("failed_objects", 0) + len(inputs.failures)
     n = len(inputs.sequence)
+    used = None
     if n:
         t0 = time.perf_counter()
-        frames = programs.get(inputs.env).run(inputs.env, inputs.keys, inputs.objective)
+        program = programs.get(inputs.env)
+        frames = program.run(inputs.env, inputs.keys, inputs.objective)
+        if job.attempts > 1:
+            used = retry_batch(job, inputs, program, frames, stats)
         stats["device_seconds"] += time.perf_counter() - t0
         steps = {k: frames[k][1:, :n] for k in metrics.STEP_KEYS}
         final = metrics.final_metrics(steps)
@@ -378,9 +430,11 @@ def _write_batch(job, inputs: BatchInputs, done, programs, scene, stats, bar, pa
             continue
         rows = np.flatnonzero((inputs.sequence >= seq.start) & (inputs.sequence < seq.stop))
         if n:
-            arrays = _shard_arrays(inputs, rows, frames, final, objective)
+            arrays = _shard_arrays(inputs, rows, frames, final, objective, used)
         else:
             arrays = _empty_arrays(scene, job.n_steps + 1, _action_size(scene, job.cfg))
+            if job.attempts > 1:
+                arrays["attempt"] = np.zeros(0, np.int32)
         meta = dict(
             sequences=[seq.start, seq.stop],
             n=len(rows),

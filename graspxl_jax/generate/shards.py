@@ -56,6 +56,16 @@ INDEX_FIELDS = (
 )
 """Per-sequence fields of a shard, also the columns of ``index.jsonl``."""
 
+ATTEMPT_FIELD = "attempt"
+"""``(n,) int32``: the attempt a sequence kept (0: the first), in a dataset made with
+``--attempts`` above 1 only (after `INDEX_FIELDS`)."""
+
+
+def index_fields(attempts: int = 1) -> tuple[str, ...]:
+    """The per-sequence fields of a dataset made with ``attempts`` episodes per sequence."""
+    return (*INDEX_FIELDS, ATTEMPT_FIELD) if attempts > 1 else INDEX_FIELDS
+
+
 FRAME_FIELDS = (
     "qpos",  # (n, F, nq) float32: hand joints (wrist DoFs, fingers), then the object's 7
     "ctrl",  # (n, F, U) float32: PD targets
@@ -136,11 +146,13 @@ def _json_value(x):
 
 
 def index_rows(shard: int, data: Mapping[str, np.ndarray], sources) -> list[dict]:
-    """The ``index.jsonl`` rows of one shard's `read_shard` data."""
+    """The ``index.jsonl`` rows of one shard's `read_shard` data (``attempt`` too where the
+    shard has it)."""
+    fields = index_fields(2 if ATTEMPT_FIELD in data else 1)
     rows = []
     for i in range(len(data["sequence"])):
         row = dict(shard=shard, offset=i)
-        row.update({k: _json_value(data[k][i]) for k in INDEX_FIELDS})
+        row.update({k: _json_value(data[k][i]) for k in fields})
         row["source"] = sources[row["source_index"]]
         rows.append(row)
     return rows
@@ -160,7 +172,9 @@ def merge(out: str | pathlib.Path, n_shards: int, sources) -> dict:
     done = finished_shards(out)
     rows, failures, seen = [], [], set()
     for j in sorted(done):
-        data = read_shard(shard_path(out, j), INDEX_FIELDS)
+        with np.load(shard_path(out, j)) as z:
+            fields = index_fields(2 if ATTEMPT_FIELD in z.files else 1)
+        data = read_shard(shard_path(out, j), fields)
         rows += index_rows(j, data, sources)
         for f in data["meta"].get("failures", []):
             if f["source_index"] not in seen:  # an object may straddle two shards

@@ -36,6 +36,7 @@ from graspxl_jax.env.plan_env import (
     ResidualEnv,
     grasp_plan,
     plan_reward,
+    residual_gate,
     training_env,
     wrap_for_plan,
 )
@@ -315,6 +316,19 @@ def test_residual_env_steps_the_plan_its_policy_chose(tiny_worlds):
     )
     with pytest.raises(ValueError, match="grasp plan"):
         ResidualEnv(plain, choose)
+
+
+def test_the_residual_acts_from_its_start_step():
+    """`residual_gate` (``closed_loop.residual_from``): zero for worlds whose next step is
+    before the start, the residual itself from it on; start 0 leaves it as it is."""
+    import types
+
+    state = types.SimpleNamespace(info={"t": jnp.array([0, 99, 100, 150])})
+    residual = jnp.arange(8.0).reshape(4, 2) + 1.0
+    np.testing.assert_array_equal(
+        residual_gate(state, residual, 100), [[0, 0], [0, 0], [5, 6], [7, 8]]
+    )
+    assert residual_gate(state, residual, 0) is residual
 
 
 def test_grasp_env_knows_no_plan():

@@ -186,6 +186,9 @@ def train_config(hand: str, plan: bool = False) -> config_dict.ConfigDict:
     # run needs the plan policy's env.plan settings; each checkpoint holds a copy of it.
     cfg.closed_loop = config_dict.ConfigDict()
     cfg.closed_loop.plan_policy = ""
+    # The control step from which the residual acts (`plan_env.residual_gate`; zero before it):
+    # 0, from the first (every closed loop before it).
+    cfg.closed_loop.residual_from = 0
 
     name = hand.rsplit(":", 1)[-1].lower()
     cfg.update_from_flattened_dict(HAND_OVERRIDES.get(name, {}))

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 
 from graspxl_jax.config import env_config, scene_config
 from graspxl_jax.control.baselines import Controller
+from graspxl_jax.env.plan_env import residual_gate
 from graspxl_jax.errors import CheckpointError
 from graspxl_jax.objects import source_terms
 from graspxl_jax.scene.build import SceneConfig
@@ -183,6 +184,8 @@ def policy_controller(
     else:
         choose = _actor(policy.plan_policy) if policy.closed_loop else act
 
+    start = int(policy.train_config.closed_loop.residual_from) if policy.closed_loop else 0
+
     def plan_controller(state) -> jax.Array:
         held, first = state.info["plan"], state.info["t"] == 0  # (N, P), (N,)
 
@@ -191,7 +194,7 @@ def policy_controller(
 
         plan = jax.lax.cond(jnp.any(first), pick, lambda: held)
         if policy.closed_loop:
-            residual = act(state.obs)
+            residual = residual_gate(state, act(state.obs), start)
         else:
             residual = jnp.zeros((plan.shape[0], action_size - plan.shape[1]))
         return jnp.concatenate([residual, plan], axis=1)

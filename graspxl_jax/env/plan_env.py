@@ -238,15 +238,17 @@ class ResidualEnv(Wrapper):
     reads it on the episode's first step). A world that Brax's auto-reset restarts from its
     first state gets the same plan again, as it gets the same objective.
 
-    Observation: the batch's ``(N, O)`` per-step observation; action: ``(N, nu)`` residuals.
+    Observation: the batch's ``(N, O)`` per-step observation; action: ``(N, nu)`` residuals,
+    acting from control step ``residual_from`` on (`residual_gate`; zero before it).
     """
 
-    def __init__(self, batch: WorldBatch, choose):
+    def __init__(self, batch: WorldBatch, choose, residual_from: int = 0):
         if grasp_plan(batch) is None:
             raise ValueError("ResidualEnv needs worlds with a grasp plan (plan.enabled = True)")
         super().__init__(batch)
         self._choose = choose
         self._residual = batch.action_size - grasp_plan(batch).plan_size
+        self._from = int(residual_from)
 
     @property
     def action_size(self) -> int:
@@ -268,17 +270,28 @@ class ResidualEnv(Wrapper):
 
     def step(self, state: State, action: jax.Array) -> State:
         plan = state.info[BASE_PLAN]
+        action = residual_gate(state, action, self._from)
         out = self.env.step(state, jnp.concatenate([action, plan], axis=1))
         return out.replace(info={**out.info, BASE_PLAN: plan})
 
 
-def training_env(batch: WorldBatch, choose=None) -> Env:
+def residual_gate(state: State, residual: jax.Array, start: int) -> jax.Array:
+    """A closed loop's ``(N, nu)`` residual where the worlds' next control step is ``start`` or
+    later (``state.info["t"]``, steps done), zero before it (``closed_loop.residual_from``):
+    so that the plan alone forms the grasp and the residual acts in the hold and the lift."""
+    if start <= 0:
+        return residual
+    return jnp.where((state.info["t"] >= start)[:, None], residual, 0.0)
+
+
+def training_env(batch: WorldBatch, choose=None, residual_from: int = 0) -> Env:
     """The env PPO trains on for ``batch``: with ``choose`` (a frozen plan policy's choice,
-    see `ResidualEnv`), a `ResidualEnv` (per step, the residual on top of its plans); else a
-    `PlanEnv` (one episode a step) where its worlds have a grasp plan, else the batch itself
-    (one control step a step). Each tells its ``episode_length``."""
+    see `ResidualEnv`), a `ResidualEnv` (per step, the residual on top of its plans, from
+    control step ``residual_from`` on); else a `PlanEnv` (one episode a step) where its worlds
+    have a grasp plan, else the batch itself (one control step a step). Each tells its
+    ``episode_length``."""
     if choose is not None:
-        return ResidualEnv(batch, choose)
+        return ResidualEnv(batch, choose, residual_from)
     return PlanEnv(batch) if grasp_plan(batch) is not None else batch
 
 

@@ -402,7 +402,8 @@ def train(
                     backend=backend,
                     threads=threads,
                 )
-                env = training_env(batch, choose)  # a grasp plan's: one episode per step
+                # a grasp plan's: one episode per step; a closed loop's: its residual's start
+                env = training_env(batch, choose, cfg.closed_loop.residual_from)
                 env_phase, env_assignment = chunk.phase, assignment
             if params is None and chunk.index > 0:
                 template = ckpt.params_template(cfg.network, env.observation_size, env.action_size)

@@ -296,20 +296,24 @@ def test_attempts_rerun_only_failed_sequences_and_keep_their_first_success():
     sequence's `retry_keys` (padding worlds: world 0's)."""
     import types
 
+    from graspxl_jax.evaluate.metrics import STEP_KEYS
     from graspxl_jax.evaluate.objectives import retry_keys
     from graspxl_jax.generate.run import Job, retry_batch
 
-    n, n_worlds, seed, steps = 3, 4, 7, 5
-    ids, trials = np.array(["a", "a", "b"]), np.array([0, 1, 0], np.int32)
-    wins = {0: {1}, 1: {0}, 2: {0, 2}}  # attempt -> the real worlds that succeed at it
-    pad = [0, 1, 2, 0]
+    n, n_worlds, seed, steps = 4, 5, 7, 5
+    ids, trials = np.array(["a", "a", "b", "b"]), np.array([0, 1, 0, 1], np.int32)
+    wins = {0: {3}, 1: {0}, 2: {0, 2}}  # attempt -> the real worlds that succeed at it
+    pad = [0, 1, 2, 3, 0]
 
     def frames_of(attempt):
         win = np.array([w in wins.get(attempt, set()) for w in pad], np.float32)
-        return dict(
-            success=np.tile(win, (steps + 1, 1)),
-            action=np.full((steps + 1, n_worlds, 2), float(attempt), np.float32),
-        )
+        frames = {k: np.zeros((steps + 1, n_worlds), np.float32) for k in STEP_KEYS}
+        frames["success"][:] = win
+        if attempt == 3:  # world 1 "succeeds" at the last step but was unstable: a failure
+            frames["success"][:, 1] = 1.0
+            frames["unstable"][2, 1] = 1.0
+        frames["action"] = np.full((steps + 1, n_worlds, 2), float(attempt), np.float32)
+        return frames
 
     ran = []
 
@@ -329,13 +333,14 @@ def test_attempts_rerun_only_failed_sequences_and_keep_their_first_success():
     )  # fmt: skip
     frames, stats = frames_of(0), {}
     used = retry_batch(job, inputs, types.SimpleNamespace(run=run), frames, stats)
-    # World 1 won at once, 0 at attempt 1, 2 at attempt 2 (0 again there: its attempt 1
-    # kept); attempt 3 ran for nobody: all had won.
-    np.testing.assert_array_equal(used, [1, 0, 2])
-    assert ran == [1, 2]
-    np.testing.assert_array_equal(frames["success"][-1, :n], [1, 1, 1])
-    np.testing.assert_array_equal(frames["action"][0, :n, 0], [1, 0, 2])
-    assert stats["attempts"] == dict(max=4, episodes=3 + 2 + 1, succeeded_at=[1, 1, 1, 0])
+    # World 3 won at once, 0 at attempt 1, 2 at attempt 2 (0 again there: its attempt 1
+    # kept); world 1 never (attempt 3's last step says success, but it was unstable): it
+    # keeps attempt 0's frames.
+    np.testing.assert_array_equal(used, [1, 0, 2, 0])
+    assert ran == [1, 2, 3]
+    np.testing.assert_array_equal(frames["success"][-1, :n], [1, 0, 1, 1])
+    np.testing.assert_array_equal(frames["action"][0, :n, 0], [1, 0, 2, 0])
+    assert stats["attempts"] == dict(max=4, episodes=4 + 3 + 2 + 1, succeeded_at=[1, 1, 1, 0])
     assert Job.__dataclass_fields__["attempts"].default == 1
 
 

@@ -372,6 +372,12 @@ def generate(
     return summary
 
 
+def _succeeded(frames: dict, n: int) -> np.ndarray:
+    """``(n,)`` bool: the first ``n`` worlds' success as the dataset records it
+    (`metrics.final_metrics`: at the last step, and never unstable)."""
+    return metrics.final_metrics({k: frames[k][1:, :n] for k in metrics.STEP_KEYS})["success"]
+
+
 def retry_batch(job: Job, inputs: BatchInputs, program, frames: dict, stats: dict) -> np.ndarray:
     """Rerun the batch's failed sequences up to ``job.attempts`` episodes each and put each
     one's first successful attempt into ``frames`` (`Program.run`'s, ``(T + 1, N, ...)``) in
@@ -389,7 +395,7 @@ def retry_batch(job: Job, inputs: BatchInputs, program, frames: dict, stats: dic
         "attempts", dict(max=job.attempts, episodes=0, succeeded_at=[0] * job.attempts)
     )
     tally["episodes"] += n
-    won = np.asarray(frames["success"][-1, :n], bool)
+    won = _succeeded(frames, n)
     tally["succeeded_at"][0] += int(won.sum())
     pad = np.where(np.arange(n_worlds) < n, np.arange(n_worlds), 0)  # padding: world 0's
     for attempt in range(1, job.attempts):
@@ -399,7 +405,7 @@ def retry_batch(job: Job, inputs: BatchInputs, program, frames: dict, stats: dic
         explore = retry_keys(job.seed, [str(i) for i in ids], [int(t) for t in trials], attempt)
         again = program.run(inputs.env, inputs.keys, inputs.objective, explore)
         tally["episodes"] += int((~won).sum())
-        take = np.flatnonzero(~won & np.asarray(again["success"][-1, :n], bool))
+        take = np.flatnonzero(~won & _succeeded(again, n))
         for k in frames:
             frames[k][:, take] = again[k][:, take]
         used[take] = attempt

@@ -120,7 +120,8 @@ def identity(job: Job) -> dict:
         fields=dict(
             index=list(shards.index_fields(job.attempts)), frames=list(shards.FRAME_FIELDS)
         ),
-        **({"attempts": job.attempts} if job.attempts > 1 else {}),  # datasets made before
+        # only above 1: the datasets made before attempts keep their identity
+        **({"attempts": job.attempts} if job.attempts > 1 else {}),
     )
 
 
@@ -208,7 +209,7 @@ def _shard_arrays(
         v = np.swapaxes(frames[k][:, rows], 0, 1)  # (n, F, ...)
         out[k] = v.astype(np.uint8) if k.startswith("contact") else v.astype(np.float32)
     if used is not None:
-        out["attempt"] = used[rows].astype(np.int32)
+        out[shards.ATTEMPT_FIELD] = used[rows].astype(np.int32)
     return out
 
 
@@ -440,7 +441,7 @@ def _write_batch(job, inputs: BatchInputs, done, programs, scene, stats, bar, pa
         else:
             arrays = _empty_arrays(scene, job.n_steps + 1, _action_size(scene, job.cfg))
             if job.attempts > 1:
-                arrays["attempt"] = np.zeros(0, np.int32)
+                arrays[shards.ATTEMPT_FIELD] = np.zeros(0, np.int32)
         meta = dict(
             sequences=[seq.start, seq.stop],
             n=len(rows),

@@ -60,13 +60,16 @@ _NO_DRAWS = {
 # measured reason (docs/training.md, "The recipe that ships").
 _HAND_OBJECTS: dict[str, tuple[str, ...]] = {"mano": _SMALL_LIST, "allegro": _SMALL_LIST}
 _HAND = {
-    # MANO's shipped run, `experiments/runs/mano-smoothmid`: 40 960 episodes on 65 objects, the
+    # MANO's shipped run, `experiments/runs/mano-grid3`: 40 960 episodes on 65 objects, the
     # smoothstep lift and the plan's midpoint shift at 3 cm per unit (76.4 % on validation
-    # against 71.5 % for `mano-planturn`, its linear lift and 2 cm: won 45, lost 24).
+    # against 71.5 % for `mano-planturn`, its linear lift and 2 cm: won 45, lost 24), and the
+    # plan's occupancy grid of 3 cm cells, an 18 cm cube (78.2 % against 76.4 % for
+    # `mano-smoothmid`'s 2 cm, 12 cm: won 38, lost 30; dropped 67 against 75).
     "mano": {
         **_NO_DRAWS,
         "env.guidance.lift_profile": "smooth",
         "env.plan.mid_scale": 0.03,
+        "env.plan.grid_size": 0.03,
         "total_steps": 40_960,
         "curriculum.chunk_steps": 20_480,
     },

@@ -399,11 +399,11 @@ def retry_batch(job: Job, inputs: BatchInputs, program, frames: dict, stats: dic
     won = _succeeded(frames, n)
     tally["succeeded_at"][0] += int(won.sum())
     pad = np.where(np.arange(n_worlds) < n, np.arange(n_worlds), 0)  # padding: world 0's
+    ids, trials = [str(i) for i in inputs.object_id[pad]], [int(t) for t in inputs.trial[pad]]
     for attempt in range(1, job.attempts):
         if won.all():
             break
-        ids, trials = inputs.object_id[pad], inputs.trial[pad]
-        explore = retry_keys(job.seed, [str(i) for i in ids], [int(t) for t in trials], attempt)
+        explore = retry_keys(job.seed, ids, trials, attempt)
         again = program.run(inputs.env, inputs.keys, inputs.objective, explore)
         tally["episodes"] += int((~won).sum())
         take = np.flatnonzero(~won & _succeeded(again, n))

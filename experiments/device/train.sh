@@ -13,6 +13,8 @@
 #   curriculum.eval_every=4)
 source experiments/device/env.sh || exit 1
 names=$1 minutes=$2; shift 2
+# The hard stop: MINUTES (a fraction rounds up) and 60 s for the last checkpoint and the exit.
+limit=$(awk -v m="$minutes" 'BEGIN { s = m * 60; print int(s) + (s > int(s)) + 60 }')
 if [ ! -f /tmp/.jaxcache_carried ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>&1; then
   cat .jaxcache/jaxcache.tar.* | tar xvf - -C /tmp | grep -v '/$' > /tmp/jaxcache.carried
   touch /tmp/.jaxcache_carried
@@ -31,7 +33,7 @@ for name in $names; do
   elif [ -f "$opts" ]; then args=(--hand "$hand" --out "$run" $(sed 's/#.*//' "$opts"))
   else args=(--hand "$hand" --out "$run" "$@"); fi
   ( echo "== $(date -u +%FT%TZ) $(nvidia-smi --query-gpu=name --format=csv,noheader)"
-    timeout $(( ${minutes%.*} * 60 + 30 )) python3 -m graspxl_jax.train "${args[@]}" \
+    timeout "$limit" python3 -m graspxl_jax.train "${args[@]}" \
       --max-minutes "$minutes" --no-progress 2>&1
     echo "train exit $?" ) >> "$run/train.log" &
   pids+=($!)

@@ -161,3 +161,36 @@ def test_the_cli_refuses_attempts_for_a_controller_that_draws_no_plan(capsys):
     assert "Traceback" not in err
     assert main([*argv, "--attempts", "0"]) == 2
     assert "--attempts >= 1" in capsys.readouterr().err
+
+
+def test_keep_first_successes_takes_each_worlds_first_win_and_never_a_pad():
+    """The retry loop rollout and generate share: 3 real worlds and a padding world (always
+    "winning"); world 1 wins at attempt 0, world 0 at 1 and again at 2 (keeps 1), world 2 at
+    2. The padding world's frames are never taken, and the loop stops once all have won."""
+    from graspxl_jax.evaluate.attempts import keep_first_successes
+
+    wins = {1: [True, False, False, True], 2: [True, True, True, True]}
+    frames = {"x": np.zeros((2, 4)), "y": np.zeros((2, 4, 3))}
+    reran, lost_seen = [], []
+
+    def rerun(a):
+        reran.append(a)
+        return {"x": np.full((2, 4), float(a)), "y": np.full((2, 4, 3), float(a))}
+
+    used = keep_first_successes(
+        frames,
+        np.array([False, True, False]),
+        4,
+        rerun,
+        lambda f: np.array(wins[int(f["x"][0, 0])][:3]),
+        before=lambda a, lost: lost_seen.append(lost.tolist()),
+    )
+    assert used.tolist() == [1, 0, 2]
+    assert reran == [1, 2]  # attempt 3 is never run: every world has won
+    assert lost_seen == [[True, False, True], [False, False, True]]
+    np.testing.assert_array_equal(frames["x"], [[1.0, 0.0, 2.0, 0.0]] * 2)
+    np.testing.assert_array_equal(frames["y"][:, 2], np.full((2, 3), 2.0))
+
+    done = {"x": np.zeros((2, 2))}
+    assert keep_first_successes(done, np.array([True, True]), 4, rerun, None).tolist() == [0, 0]
+    assert reran == [1, 2]  # nothing rerun

@@ -37,6 +37,7 @@ from graspxl_jax.env.poses import hand_extent
 from graspxl_jax.env.worlds import DEFAULT_BACKEND, world_scene
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.evaluate import metrics
+from graspxl_jax.evaluate.attempts import keep_first_successes
 from graspxl_jax.evaluate.objectives import retry_keys
 from graspxl_jax.generate import shards
 from graspxl_jax.generate.batch import BatchInputs, build_batch, make_sampler
@@ -391,27 +392,27 @@ def retry_batch(job: Job, inputs: BatchInputs, program, frames: dict, stats: dic
     the episodes and the successes per attempt in ``stats["attempts"]``."""
     n = len(inputs.sequence)
     n_worlds = int(np.asarray(inputs.keys).shape[0])
-    used = np.zeros(n, np.int64)
     tally = stats.setdefault(
         "attempts", dict(max=job.attempts, episodes=0, succeeded_at=[0] * job.attempts)
     )
     tally["episodes"] += n
     won = _succeeded(frames, n)
-    tally["succeeded_at"][0] += int(won.sum())
     pad = np.where(np.arange(n_worlds) < n, np.arange(n_worlds), 0)  # padding: world 0's
     ids, trials = [str(i) for i in inputs.object_id[pad]], [int(t) for t in inputs.trial[pad]]
-    for attempt in range(1, job.attempts):
-        if won.all():
-            break
+
+    def rerun(attempt):
         explore = retry_keys(job.seed, ids, trials, attempt)
-        again = program.run(inputs.env, inputs.keys, inputs.objective, explore)
-        tally["episodes"] += int((~won).sum())
-        take = np.flatnonzero(~won & _succeeded(again, n))
-        for k in frames:
-            frames[k][:, take] = again[k][:, take]
-        used[take] = attempt
-        won[take] = True
-        tally["succeeded_at"][attempt] += len(take)
+        return program.run(inputs.env, inputs.keys, inputs.objective, explore)
+
+    def count(attempt, lost):
+        tally["episodes"] += int(lost.sum())
+
+    used = keep_first_successes(
+        frames, won, job.attempts, rerun, lambda f: _succeeded(f, n), before=count
+    )
+    tally["succeeded_at"][0] += int(won.sum())
+    for attempt in range(1, job.attempts):
+        tally["succeeded_at"][attempt] += int((used == attempt).sum())
     return used
 
 

@@ -23,6 +23,7 @@ from graspxl_jax.control import ControllerChoice
 from graspxl_jax.env import WorldBatch, build_worlds, episode_steps
 from graspxl_jax.env.objectives import Objective
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
+from graspxl_jax.evaluate.attempts import keep_first_successes
 from graspxl_jax.evaluate.metrics import RECORD_KEYS, outcomes
 from graspxl_jax.evaluate.objectives import retry_keys
 from graspxl_jax.hands import HandSpec
@@ -308,24 +309,24 @@ def retry(inputs: Inputs, sim: Simulator, asset, objective, frames: dict, progre
     Each later attempt compiles the batch with that attempt's drawing controller and reruns
     all its worlds; only the failed ones take its frames."""
     n = sim.env.n_worlds
-    used = [0] * n
     cfg = inputs.config
     hold_end, lift = episode_steps(cfg, with_lift=False), float(cfg.success.lift)
-    for attempt in range(1, inputs.attempts):
-        lost = outcomes({k: frames[k][1:] for k in RECORD_KEYS}, hold_end, lift) != "success"
-        if not lost.any():
-            break
-        log(f"attempt {attempt + 1} of {inputs.attempts}: rerunning {int(lost.sum())} of {n}")
+
+    def succeeded(f):
+        return outcomes({k: f[k][1:] for k in RECORD_KEYS}, hold_end, lift) == "success"
+
+    def rerun(attempt):
         keys = retry_keys(inputs.seed, [asset.id] * n, list(range(n)), attempt)
         drawn = make_simulator(sim.env, inputs.choice.make(sim.env, explore=keys), sim.n_steps)
-        again = drawn.run(objective, inputs.seed, progress=progress)
-        won = outcomes({k: again[k][1:] for k in RECORD_KEYS}, hold_end, lift) == "success"
-        take = np.flatnonzero(lost & won)
-        for k in frames:
-            frames[k][:, take] = again[k][:, take]
-        for w in take:
-            used[int(w)] = attempt
-    return used
+        return drawn.run(objective, inputs.seed, progress=progress)
+
+    def announce(attempt, lost):
+        log(f"attempt {attempt + 1} of {inputs.attempts}: rerunning {int(lost.sum())} of {n}")
+
+    won = succeeded(frames)
+    return keep_first_successes(
+        frames, won, inputs.attempts, rerun, succeeded, before=announce
+    ).tolist()
 
 
 def generate(

@@ -56,9 +56,10 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
         assert cfg.total_steps == steps and cfg.env.plan.rot_scale == turn
         assert cfg.env.randomize.mass_low == 1.0
         assert cfg.env.guidance.lift_profile == "smooth" and cfg.env.plan.mid_scale == 0.03
-        assert cfg.env.plan.grid_size == (0.03 if hand == "mano" else 0.02)  # MANO's A/B
+        assert cfg.env.plan.grid_size == 0.03  # the 3 cm grid won for both (Runs)
         return
     assert cfg.env.plan.rot_scale == (0.45 if hand == "leap" else 0.6)
+    assert cfg.env.plan.grid_size == (0.03 if hand == "leap" else 0.02)  # A/Bs: Runs
     # The smoothstep lift and the 3 cm shift won on validation for all but Shadow (Runs).
     assert (cfg.env.guidance.lift_profile == "smooth") == (hand != "shadow")
     assert preset.objects == ("objects/train.txt",) and cfg.objects.per_chunk > 0

@@ -73,16 +73,18 @@ _HAND = {
         "total_steps": 40_960,
         "curriculum.chunk_steps": 20_480,
     },
-    # Allegro's, `experiments/runs/allegro-smoothmid`: 65 objects, the turn at 0.2 rad, the
-    # smoothstep lift and the 3 cm shift, 102 400 episodes (the policy: its 61 440-episode
-    # checkpoint, 65.7 % on validation, against 64.8 / 63.7 % at 81 920 / 102 400; `allegro-plan`
-    # without the two changes: 61.6 % at 102 400; the training split with the draws: 61.3 % at
-    # 51 200).
+    # Allegro's, `experiments/runs/allegro-grid3`: 65 objects, the turn at 0.2 rad, the
+    # smoothstep lift, the 3 cm shift and MANO's 3 cm grid, 102 400 episodes (the policy: its
+    # last checkpoint, 67.4 % on validation against 62.5 / 65.3 % at 61 440 / 81 920 and 65.7 %
+    # for `allegro-smoothmid`, the same run with the 2 cm grid: won 48, lost 41; `allegro-plan`
+    # without the lift and the shift: 61.6 % at 102 400; the training split with the draws:
+    # 61.3 % at 51 200).
     "allegro": {
         **_NO_DRAWS,
         "env.plan.rot_scale": 0.2,
         "env.guidance.lift_profile": "smooth",
         "env.plan.mid_scale": 0.03,
+        "env.plan.grid_size": 0.03,
         "total_steps": 102_400,
         "curriculum.chunk_steps": 20_480,
     },
@@ -93,14 +95,17 @@ _HAND = {
     # model for a per-episode draw, 21 GB for 512 worlds, so LEAP trains without the draws, on
     # 64 objects per chunk (its K models: 2.7 GB). The turn at 0.45 rad: at 0.6 its heading
     # error is 0.387 rad on validation (65.3 %), over the 0.35 rad bar; at 0.45 0.269 (60.9 %),
-    # at 0.3 with the smooth lift 0.174 (58.3 %). Its shipped run, `experiments/runs/
-    # leap-smoothmid`, adds the smoothstep lift and the 3 cm shift: 63.9 % (heading 0.269).
+    # at 0.3 with the smooth lift 0.174 (58.3 %). `leap-smoothmid` added the smoothstep lift and
+    # the 3 cm shift: 63.9 % (heading 0.269). Its shipped run, `experiments/runs/leap-grid3`,
+    # adds MANO's 3 cm grid: 65.7 % at 51 200 episodes (the policy; 64.8 % at 61 440; won 51,
+    # lost 43 against `leap-smoothmid`; heading 0.268).
     "leap": {
         **_NO_DRAWS,
         "env.plan.rot_scale": 0.45,
         "objects.per_chunk": 64,
         "env.guidance.lift_profile": "smooth",
         "env.plan.mid_scale": 0.03,
+        "env.plan.grid_size": 0.03,
     },
 }
 

@@ -158,6 +158,8 @@ def step_mjx(m, state, warm, ctrls, n_sub, geom_link, geom_object, body, variant
     mujoco.mj_forward(m, d)
     mm = mjx.put_model(m)
     dd = mjx.put_data(m, d)
+    if jax.config.jax_enable_x64:  # put_data keeps some indices int32; the step makes int64
+        dd = jax.tree.map(lambda x: x.astype(jnp.int64) if x.dtype == jnp.int32 else x, dd)
     gl, go = jnp.asarray(geom_link), jnp.asarray(geom_object)
 
     @jax.jit

@@ -21,7 +21,9 @@ re-runs the MJX side with a changed option (solver iterations, ...).
 Each run re-runs its trials natively (~40 s) and compiles MJX once per trial and variant (about
 a minute a trial on one CPU thread; LEAP about two). Allegro's committed results were renamed
 after their start (``-hold_end``, ``-reset``), and its trajectories file holds the first four
-lost trials' rows, as printed; ``leap.json`` is ``run leap --n 6 --starts hold_end reset``.
+lost trials' rows, as printed; ``leap.json`` is ``run leap --n 6 --starts hold_end reset``;
+``allegro-grid3-reset[-x64].json`` are ``run allegro --n 8 --starts reset --groups lost
+[--x64]`` on the policy shipped since (`allegro-grid3`).
 """
 
 from __future__ import annotations

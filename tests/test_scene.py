@@ -627,3 +627,44 @@ def test_batched_worlds_are_isolated_under_hand_contact(scene, batched_run, pres
     hand = list(scene.index.wrist_qpos_adr) + list(scene.index.finger_qpos_adr)
     moved = np.abs(own[1][0][3][:, hand] - other[1][0][3][:, hand]).max()
     assert moved > 1e-4, moved
+
+
+def test_hand_box_capsules_turns_each_box_along_its_longest_side(scene):
+    """``hand_box_capsules`` (the MJX parity diagnosis of Allegro's box fingers): every box of
+    the hand becomes the capsule along the box's longest side, in the box's place, of its larger
+    other half width and its length; off, the model keeps its boxes."""
+    from graspxl_jax.scene.build import _box_to_capsule
+
+    s = mujoco.MjSpec()
+    body = s.worldbody.add_body(
+        name="b", quat=Rotation.from_rotvec([0.3, -0.2, 0.5]).as_quat()[[3, 0, 1, 2]]
+    )
+    halves = ([0.05, 0.01, 0.02], [0.01, 0.04, 0.015], [0.012, 0.01, 0.03])
+    for k, half in enumerate(halves):
+        turn = Rotation.from_rotvec([0.1 * k, 0.4, -0.2 * k]).as_quat()[[3, 0, 1, 2]]
+        body.add_geom(
+            name=f"g{k}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=[0.1 * k, 0, 0], quat=turn
+        )
+    boxes = s.compile()
+    for g in s.worldbody.find_all(mujoco.mjtObj.mjOBJ_GEOM):
+        _box_to_capsule(g)
+    caps = s.compile()
+    db, dc = mujoco.MjData(boxes), mujoco.MjData(caps)
+    mujoco.mj_forward(boxes, db)
+    mujoco.mj_forward(caps, dc)
+    for k, half in enumerate(halves):
+        axis = int(np.argmax(half))
+        assert caps.geom_type[k] == mujoco.mjtGeom.mjGEOM_CAPSULE
+        np.testing.assert_allclose(dc.geom_xpos[k], db.geom_xpos[k], atol=1e-12)
+        box_axis = db.geom_xmat[k].reshape(3, 3)[:, axis]
+        cap_axis = dc.geom_xmat[k].reshape(3, 3)[:, 2]
+        np.testing.assert_allclose(abs(box_axis @ cap_axis), 1.0, atol=1e-9)
+        radius = max(h for i, h in enumerate(half) if i != axis)
+        np.testing.assert_allclose(caps.geom_size[k, :2], [radius, half[axis] - radius])
+
+    m = build_scene(HAND, HAND.build(), SceneConfig(hand_box_capsules=True)).mj_model
+    palm = m.geom(HAND_PREFIX + "palm").id
+    assert scene.mj_model.geom_type[palm] == mujoco.mjtGeom.mjGEOM_BOX
+    assert m.geom_type[palm] == mujoco.mjtGeom.mjGEOM_CAPSULE
+    table = m.geom("table").id
+    assert m.geom_type[table] == mujoco.mjtGeom.mjGEOM_BOX  # the table is not the hand's

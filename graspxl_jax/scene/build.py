@@ -88,6 +88,9 @@ class SceneConfig:
         the mean).
       finger_gain: factor on the hand's own position actuators' stiffness (kp) and on their
         force limits where they have them (the wrist's 6 stay as `HandSpec` says).
+      hand_box_capsules: every colliding hand box becomes the capsule along its longest side,
+        of its larger other half width and its length (a diagnostic of the two engines' box
+        collisions: MJX clips box faces, native MuJoCo runs CCD).
     """
 
     n_pieces: int = 8
@@ -112,6 +115,7 @@ class SceneConfig:
     hand_solref: tuple[float, ...] = ()
     hand_solimp: tuple[float, ...] = ()
     finger_gain: float = 1.0
+    hand_box_capsules: bool = False
 
     def __post_init__(self):
         if self.n_pieces < 1 or self.max_hull_vertices < 4:
@@ -234,8 +238,9 @@ def build_scene(
 
 
 def _set_hand_bits(spec: mujoco.MjSpec, config: SceneConfig) -> None:
-    """Give every colliding hand geom the hand's contact bits (visual geoms stay off) and
-    ``config``'s hand ``solref`` / ``solimp`` where it sets them."""
+    """Give every colliding hand geom the hand's contact bits (visual geoms stay off),
+    ``config``'s hand ``solref`` / ``solimp`` where it sets them, and capsules for boxes with
+    ``hand_box_capsules``."""
     for g in spec.body(WRIST_BODY).find_all(mujoco.mjtObj.mjOBJ_GEOM):
         if g.contype or g.conaffinity:
             g.contype = HAND_BIT
@@ -244,6 +249,31 @@ def _set_hand_bits(spec: mujoco.MjSpec, config: SceneConfig) -> None:
                 g.solref = list(config.hand_solref)
             if config.hand_solimp:
                 g.solimp = list(config.hand_solimp)
+            if config.hand_box_capsules and g.type == mujoco.mjtGeom.mjGEOM_BOX:
+                _box_to_capsule(g)
+
+
+# A capsule lies along its z: the turn taking z to the box's x, y or z.
+_TO_AXIS = (
+    np.array([np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0]),
+    np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0]),
+    np.array([1.0, 0.0, 0.0, 0.0]),
+)
+
+
+def _box_to_capsule(g) -> None:
+    """Turn a box geom (a quaternion-oriented one) into the capsule along its longest side, of
+    the larger of its other two half widths and the box's length."""
+    if g.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT:
+        raise SceneError(f"hand_box_capsules: box {g.name!r} is not oriented by a quaternion")
+    half = np.asarray(g.size, np.float64)
+    axis = int(np.argmax(half))
+    radius = float(np.delete(half, axis).max())
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, np.asarray(g.quat, np.float64), _TO_AXIS[axis])
+    g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    g.size = [radius, max(half[axis] - radius, 1e-4), 0.0]
+    g.quat = quat
 
 
 def _scale_finger_gains(spec: mujoco.MjSpec, factor: float) -> None:

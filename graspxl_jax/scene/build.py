@@ -261,7 +261,7 @@ _TO_AXIS = (
 )
 
 
-def _box_to_capsule(g) -> None:
+def _box_to_capsule(g: mujoco.MjsGeom) -> None:
     """Turn a box geom (a quaternion-oriented one) into the capsule along its longest side, of
     the larger of its other two half widths and the box's length."""
     if g.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT:

@@ -399,7 +399,9 @@ def test_the_physics_defaults_are_issue_46s_winner():
     """The scene's physics after issue 46's A/B on the validation split (docs/physics_ab.md):
     pyramidal cone, condim 3, the hands' own solref / solimp, object friction 3.0, impratio
     10, closure 0.8, and Shadow's finger actuators at twice Menagerie's kp and force limits
-    (the only change that won: `HAND_OVERRIDES`); MANO and the other hands at their own."""
+    (the only change that won: `HAND_OVERRIDES`); MANO and the other hands at their own. LEAP's
+    geoms at MuJoCo's default solref / solimp (MJX's parity, issue 47); a LEAP run stored with
+    Menagerie's stiff ones keeps them."""
     scene = SceneConfig()
     got = {k: getattr(scene, k) for k in ("cone", "object_friction", "table_friction")}
     assert got == {"cone": "pyramidal", "object_friction": 3.0, "table_friction": 1.0}
@@ -410,3 +412,11 @@ def test_the_physics_defaults_are_issue_46s_winner():
     gains = {h: train_config(h).scene.finger_gain for h in ("mano", "shadow", "faive")}
     assert gains == {"mano": 1.0, "shadow": 2.0, "faive": 1.0}
     assert scene_config(train_config("shadow")).finger_gain == 2.0
+    contacts = {h: train_config(h).scene.hand_solref for h in ("mano", "shadow", "allegro")}
+    assert contacts == {"mano": (), "shadow": (), "allegro": ()}
+    leap = scene_config(train_config("leap"))
+    assert (leap.hand_solref, leap.hand_solimp) == ((0.02, 1.0), (0.9, 0.95, 0.001, 0.5, 2.0))
+    stiff = train_config("leap").to_dict()
+    stiff["scene"].update(hand_solref=[], hand_solimp=[])
+    stiff["version"] = VERSION
+    assert scene_config(read_config(stiff)).hand_solref == ()

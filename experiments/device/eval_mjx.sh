@@ -5,16 +5,25 @@
 # list itself, the objectives being seeded by asset id), all hands side by side on the one
 # card. Writes $OUT/<split>-<hand>-<controller>[-<tag>][-attemptsA]-mjx.json and its log.
 # Usage (device):
-#   [CONTROLLER=shipped|pd|guidance] [TAG=name SET="key=value ..."] \
+#   [CONTROLLER=shipped|pd|guidance|POLICY_DIR] [TAG=name SET="key=value ..."] \
 #   experiments/device/eval_mjx.sh "HANDS" [OBJECTS_DIR (.objs/test)] [PER_OBJECT (4)] [ATTEMPTS (1)]
 # e.g. TAG=nocap SET="scene.max_contact_points=-1" experiments/device/eval_mjx.sh "allegro leap"
+# A CONTROLLER that is a directory (a run's checkpoint, for one hand) is evaluated as the policy,
+# named by TAG (required then).
 source experiments/device/env.sh || exit 1
 hands=$1 objects=${2:-.objs/test} k=${3:-4} attempts=${4:-1}
 controller=${CONTROLLER:-shipped}
 split=$(basename "$objects")
-name=$controller${TAG:+-$TAG}
+if [ -d "$controller" ]; then
+  [ -n "${TAG:-}" ] || { echo "a checkpoint CONTROLLER needs a TAG"; exit 1; }
+  name=$TAG
+else
+  name=$controller${TAG:+-$TAG}
+fi
 if [ "$attempts" -gt 1 ]; then name=$name-attempts$attempts; fi
-if [ "$controller" = shipped ]; then who=(--policy shipped); else who=(--baseline "$controller"); fi
+if [ -d "$controller" ]; then who=(--policy "$controller")
+elif [ "$controller" = shipped ]; then who=(--policy shipped)
+else who=(--baseline "$controller"); fi
 sets=()
 if [ -n "${SET:-}" ]; then read -ra sets <<< "$SET"; sets=(--set "${sets[@]}"); fi
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several evaluations share the card

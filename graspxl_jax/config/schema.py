@@ -48,10 +48,19 @@ starts as None takes any type, so the overrides check these)."""
 # is mostly meshes step slower in MJX, so they get fewer parallel worlds per GPU. Shadow's
 # finger actuators at twice Menagerie's kp and force limits: issue 46's A/B on the validation
 # split, PD 50.9 -> 59.3 %, guidance 53.2 -> 58.8 %, its shipped policy 69.9 -> 74.5 % (MANO's
-# lost 3 to 8 points at 2; docs/physics_ab.md).
+# lost 3 to 8 points at 2; docs/physics_ab.md). LEAP's geoms at MuJoCo's default solref and
+# solimp instead of Menagerie's stiff 0.0001 / 0.999: on the validation split its guidance
+# alone keeps its native success (29.9 against 30.3 %) and MJX comes within 0.5 points of it
+# (against 6.7), and its policy trained so, `leap-solref`, within 3.3 (against 11.3;
+# docs/evaluation.md, "Where the gap comes from"). A LEAP run stored before keeps the stiff
+# contacts it trained with (every version-2 config stores both keys).
 HAND_OVERRIDES: dict[str, dict[str, object]] = {
     "faive": {"ppo.num_envs": 2048},
     "shadow": {"scene.finger_gain": 2.0},
+    "leap": {
+        "scene.hand_solref": (0.02, 1.0),
+        "scene.hand_solimp": (0.9, 0.95, 0.001, 0.5, 2.0),
+    },
 }
 
 # A grasp-plan run (`graspxl_jax.env.plan_env`): one step is one whole episode, so the steps

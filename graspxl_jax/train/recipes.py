@@ -96,9 +96,11 @@ _HAND = {
     # 64 objects per chunk (its K models: 2.7 GB). The turn at 0.45 rad: at 0.6 its heading
     # error is 0.387 rad on validation (65.3 %), over the 0.35 rad bar; at 0.45 0.269 (60.9 %),
     # at 0.3 with the smooth lift 0.174 (58.3 %). `leap-smoothmid` added the smoothstep lift and
-    # the 3 cm shift: 63.9 % (heading 0.269). Its shipped run, `experiments/runs/leap-grid3`,
-    # adds MANO's 3 cm grid: 65.7 % at 51 200 episodes (the policy; 64.8 % at 61 440; won 51,
-    # lost 43 against `leap-smoothmid`; heading 0.268).
+    # the 3 cm shift: 63.9 % (heading 0.269); `leap-grid3` MANO's 3 cm grid: 65.7 % at 51 200
+    # episodes, but 54.4 % on MJX. Its shipped run, `experiments/runs/leap-solref`, is that
+    # recipe at LEAP's default contacts now (MuJoCo's solref / solimp, `HAND_OVERRIDES`): 63.0 %
+    # at 40 960 episodes (the policy; 42 won, 54 lost against `leap-grid3`, within noise) and
+    # 58.6 % on MJX, within 5 points of native where `leap-grid3` is 11.3 under it.
     "leap": {
         **_NO_DRAWS,
         "env.plan.rot_scale": 0.45,

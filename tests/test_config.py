@@ -21,7 +21,13 @@ from graspxl_jax.config import (
     scene_record,
     train_config,
 )
-from graspxl_jax.config.stored import FLAT_KEYS, MIGRATIONS, V1_ENV_VALUES, V1_SCENE_VALUES
+from graspxl_jax.config.stored import (
+    FLAT_KEYS,
+    MIGRATIONS,
+    V1_ENV_VALUES,
+    V1_SCENE_VALUES,
+    V2_SCENE_VALUES,
+)
 from graspxl_jax.env import REWARD_SCALES, default_config
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.scene.build import SceneConfig
@@ -401,7 +407,8 @@ def test_the_physics_defaults_are_issue_46s_winner():
     10, closure 0.8, and Shadow's finger actuators at twice Menagerie's kp and force limits
     (the only change that won: `HAND_OVERRIDES`); MANO and the other hands at their own. LEAP's
     geoms at MuJoCo's default solref / solimp (MJX's parity, issue 47); a LEAP run stored with
-    Menagerie's stiff ones keeps them."""
+    Menagerie's stiff ones keeps them. Allegro's finger boxes as capsules and its finger
+    actuators at twice their kp (MJX's parity, issue 47)."""
     scene = SceneConfig()
     got = {k: getattr(scene, k) for k in ("cone", "object_friction", "table_friction")}
     assert got == {"cone": "pyramidal", "object_friction": 3.0, "table_friction": 1.0}
@@ -409,8 +416,11 @@ def test_the_physics_defaults_are_issue_46s_winner():
     assert (scene.hand_solref, scene.hand_solimp, scene.finger_gain) == ((), (), 1.0)
     env = default_config("free")
     assert (env.physics.impratio, env.guidance.closure) == (10.0, 0.8)
-    gains = {h: train_config(h).scene.finger_gain for h in ("mano", "shadow", "faive")}
-    assert gains == {"mano": 1.0, "shadow": 2.0, "faive": 1.0}
+    hands = ("mano", "shadow", "faive", "allegro", "leap")
+    gains = {h: train_config(h).scene.finger_gain for h in hands}
+    assert gains == {"mano": 1.0, "shadow": 2.0, "faive": 1.0, "allegro": 2.0, "leap": 1.0}
+    capsules = {h for h in hands if train_config(h).scene.hand_box_capsules}
+    assert capsules == {"allegro"} and not scene.hand_box_capsules
     assert scene_config(train_config("shadow")).finger_gain == 2.0
     contacts = {h: train_config(h).scene.hand_solref for h in ("mano", "shadow", "allegro")}
     assert contacts == {"mano": (), "shadow": (), "allegro": ()}
@@ -420,3 +430,19 @@ def test_the_physics_defaults_are_issue_46s_winner():
     stiff["scene"].update(hand_solref=[], hand_solimp=[])
     stiff["version"] = VERSION
     assert scene_config(read_config(stiff)).hand_solref == ()
+
+
+def test_version_2_configs_read_back_version_2_physics():
+    """An Allegro run stored before version 3 (`allegro-grid3`'s, without
+    ``hand_box_capsules``) reads back with the boxes it trained with, not the capsules Allegro's
+    run config has now (`V2_SCENE_VALUES`); one that stored the key, as stored."""
+    stored = _json(train_config("allegro").to_dict())
+    stored["version"] = 2
+    del stored["scene"]["hand_box_capsules"]
+    stored["scene"]["finger_gain"] = 1.0
+    old = scene_config(read_config(stored))
+    assert {k: getattr(old, k) for k in V2_SCENE_VALUES} == V2_SCENE_VALUES
+    assert old.finger_gain == 1.0  # a version-2 key: as stored
+    stored["scene"]["hand_box_capsules"] = True
+    assert scene_config(read_config(stored)).hand_box_capsules
+    assert scene_config(read_config(_json(train_config("allegro").to_dict()))).hand_box_capsules

@@ -15,8 +15,9 @@ from graspxl_jax.train.config import chunk_assignment
 from graspxl_jax.train.recipes import recipe
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-# Hands whose shipped run is on the 65-object list: (episodes, the plan's turn per unit).
-SMALL = {"mano": (40_960, 0.6), "allegro": (102_400, 0.2)}
+# Hands whose shipped run is on the 65-object list: (episodes, the plan's turn per unit, its
+# midpoint shift per unit).
+SMALL = {"mano": (40_960, 0.6, 0.03), "allegro": (102_400, 0.2, 0.02)}
 
 
 def test_a_small_split_cycles_as_before_whatever_the_chunk():
@@ -51,11 +52,11 @@ def test_the_shipped_recipe_is_a_valid_plan_run_on_the_training_split(hand, back
     for listed in preset.objects:  # each list is in the repository
         assert (ROOT / listed).is_file(), listed
     if hand in SMALL:  # its shipped run: 65 objects, no draws
-        steps, turn = SMALL[hand]
+        steps, turn, shift = SMALL[hand]
         assert preset.objects == ("experiments/configs/train_65.txt",)
         assert cfg.total_steps == steps and cfg.env.plan.rot_scale == turn
         assert cfg.env.randomize.mass_low == 1.0
-        assert cfg.env.guidance.lift_profile == "smooth" and cfg.env.plan.mid_scale == 0.03
+        assert cfg.env.guidance.lift_profile == "smooth" and cfg.env.plan.mid_scale == shift
         assert cfg.env.plan.grid_size == 0.03  # the 3 cm grid won for both (Runs)
         return
     assert cfg.env.plan.rot_scale == (0.45 if hand == "leap" else 0.6)

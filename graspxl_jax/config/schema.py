@@ -21,7 +21,7 @@ from ml_collections import config_dict
 from graspxl_jax.env.config import PHASES, REWARD_SCALES, default_config
 from graspxl_jax.scene.build import SceneConfig
 
-VERSION = 2
+VERSION = 3
 """The run config's layout version, stored with every config (``version``); a stored config
 of an older one is brought up to it by `graspxl_jax.config.stored.MIGRATIONS`."""
 
@@ -53,10 +53,15 @@ starts as None takes any type, so the overrides check these)."""
 # alone keeps its native success (29.9 against 30.3 %) and MJX comes within 0.5 points of it
 # (against 6.7), and its policy trained so, `leap-solref`, within 3.3 (against 11.3;
 # docs/evaluation.md, "Where the gap comes from"). A LEAP run stored before keeps the stiff
-# contacts it trained with (every version-2 config stores both keys).
+# contacts it trained with (every version-2 config stores both keys). Allegro's finger boxes
+# as capsules (MJX clips box faces: its policy trained with them, `allegro-capsgain`, is 0.7
+# points from native on MJX where `allegro-grid3`'s boxes are 5.6) and its finger actuators
+# at twice their kp (its guidance alone 43.8 -> 47.9 % on validation); an Allegro run stored
+# before version 3 keeps the boxes (`V2_SCENE_VALUES`), one of version 2 the gain it stored.
 HAND_OVERRIDES: dict[str, dict[str, object]] = {
     "faive": {"ppo.num_envs": 2048},
     "shadow": {"scene.finger_gain": 2.0},
+    "allegro": {"scene.hand_box_capsules": True, "scene.finger_gain": 2.0},
     "leap": {
         "scene.hand_solref": (0.02, 1.0),
         "scene.hand_solimp": (0.9, 0.95, 0.001, 0.5, 2.0),

@@ -87,6 +87,12 @@ V1_SCENE_VALUES = {
 # A/B's squeeze, ``guidance.closure`` 1.0, lost).
 V1_ENV_VALUES: dict[str, object] = {}
 
+# Version 2's scene settings that version 3 added with a hand's default that changes behaviour,
+# at their version-2 value, for configs stored before them: Allegro's run config now turns its
+# finger boxes into capsules (`HAND_OVERRIDES`, MJX's parity, issue 47); an Allegro run stored
+# before keeps the boxes it trained with.
+V2_SCENE_VALUES = {"hand_box_capsules": False}
+
 
 def _grouped(env: dict) -> dict:
     """``env`` with each key of the flat layout (`FLAT_KEYS`) moved to its group, every other
@@ -166,7 +172,19 @@ def _run_v1(data: dict) -> dict:
     return data
 
 
-MIGRATIONS = ((_run_v0, _env_v0), (_run_v1, _env_v1))
+def _run_v2(data: dict) -> dict:
+    """Version 2 -> 3 of a run config: `V2_SCENE_VALUES` where its scene lacks them."""
+    for key, value in V2_SCENE_VALUES.items():
+        data.setdefault("scene", {}).setdefault(key, value)
+    return data
+
+
+def _env_v2(env: dict) -> dict:
+    """Version 2 -> 3 of an env section: unchanged (version 3 changed scene settings only)."""
+    return env
+
+
+MIGRATIONS = ((_run_v0, _env_v0), (_run_v1, _env_v1), (_run_v2, _env_v2))
 """``MIGRATIONS[v]``: ``(run, env)``, the functions that take a stored run config and a stored
 env config of version v to v + 1 (plain dicts, changed in place or returned)."""
 

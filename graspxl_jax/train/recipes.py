@@ -73,17 +73,20 @@ _HAND = {
         "total_steps": 40_960,
         "curriculum.chunk_steps": 20_480,
     },
-    # Allegro's, `experiments/runs/allegro-grid3`: 65 objects, the turn at 0.2 rad, the
-    # smoothstep lift, the 3 cm shift and MANO's 3 cm grid, 102 400 episodes (the policy: its
-    # last checkpoint, 67.4 % on validation against 62.5 / 65.3 % at 61 440 / 81 920 and 65.7 %
-    # for `allegro-smoothmid`, the same run with the 2 cm grid: won 48, lost 41; `allegro-plan`
-    # without the lift and the shift: 61.6 % at 102 400; the training split with the draws:
-    # 61.3 % at 51 200).
+    # Allegro's, `experiments/runs/allegro-capsgain`: 65 objects, the turn at 0.2 rad, the
+    # smoothstep lift, MANO's 3 cm grid, 102 400 episodes, the midpoint shift at 2 cm per unit,
+    # at Allegro's physics now (capsule fingers, twice the finger kp: `HAND_OVERRIDES`). The
+    # policy, its last checkpoint: 68.5 % on validation, 67.8 % on MJX, against 67.4 / 61.8 %
+    # for `allegro-grid3` (boxes, gain 1, the 3 cm shift; won 46, lost 41). At gain 2 with the
+    # 3 cm shift, `allegro-gain2` lifted 71.1 % but missed the midpoint by 4.13 cm over all
+    # trials, over issue 47's 4 cm bar (3.75 here). Before: the 2 cm grid 65.7 %
+    # (`allegro-smoothmid`), without the lift and the shift 61.6 % (`allegro-plan`), the
+    # training split with the draws 61.3 % at 51 200.
     "allegro": {
         **_NO_DRAWS,
         "env.plan.rot_scale": 0.2,
         "env.guidance.lift_profile": "smooth",
-        "env.plan.mid_scale": 0.03,
+        "env.plan.mid_scale": 0.02,
         "env.plan.grid_size": 0.03,
         "total_steps": 102_400,
         "curriculum.chunk_steps": 20_480,

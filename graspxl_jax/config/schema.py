@@ -51,13 +51,14 @@ starts as None takes any type, so the overrides check these)."""
 # lost 3 to 8 points at 2; docs/physics_ab.md). LEAP's geoms at MuJoCo's default solref and
 # solimp instead of Menagerie's stiff 0.0001 / 0.999: on the validation split its guidance
 # alone keeps its native success (29.9 against 30.3 %) and MJX comes within 0.5 points of it
-# (against 6.7), and its policy trained so, `leap-solref`, within 3.3 (against 11.3;
-# docs/evaluation.md, "Where the gap comes from"). A LEAP run stored before keeps the stiff
-# contacts it trained with (every version-2 config stores both keys). Allegro's finger boxes
-# as capsules (MJX clips box faces: its policy trained with them, `allegro-capsgain`, is 0.7
+# (against 6.7), and its policy trained so, `leap-solref`, within 4.4 (against 11.3 on the
+# same H100; docs/evaluation.md, "Where the gap comes from"). Allegro's finger boxes as
+# capsules (MJX clips box faces: its policy trained with them, `allegro-capsgain`, is 0.7
 # points from native on MJX where `allegro-grid3`'s boxes are 5.6) and its finger actuators
-# at twice their kp (its guidance alone 43.8 -> 47.9 % on validation); an Allegro run stored
-# before version 3 keeps the boxes (`V2_SCENE_VALUES`), one of version 2 the gain it stored.
+# at twice their kp and force limits (its guidance alone 43.8 -> 47.9 % on validation). A
+# run stored before keeps the physics it trained with: a LEAP one its stiff contacts (every
+# version-2 config stores both keys), an Allegro one stored before version 3 its boxes
+# (`V2_SCENE_VALUES`) and its stored gain.
 HAND_OVERRIDES: dict[str, dict[str, object]] = {
     "faive": {"ppo.num_envs": 2048},
     "shadow": {"scene.finger_gain": 2.0},

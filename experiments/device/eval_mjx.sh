@@ -16,14 +16,10 @@ controller=${CONTROLLER:-shipped}
 split=$(basename "$objects")
 if [ -d "$controller" ]; then
   [ -n "${TAG:-}" ] || { echo "a checkpoint CONTROLLER needs a TAG"; exit 1; }
-  name=$TAG
-else
-  name=$controller${TAG:+-$TAG}
-fi
+  name=$TAG who=(--policy "$controller")
+elif [ "$controller" = shipped ]; then name=shipped${TAG:+-$TAG} who=(--policy shipped)
+else name=$controller${TAG:+-$TAG} who=(--baseline "$controller"); fi
 if [ "$attempts" -gt 1 ]; then name=$name-attempts$attempts; fi
-if [ -d "$controller" ]; then who=(--policy "$controller")
-elif [ "$controller" = shipped ]; then who=(--policy shipped)
-else who=(--baseline "$controller"); fi
 sets=()
 if [ -n "${SET:-}" ]; then read -ra sets <<< "$SET"; sets=(--set "${sets[@]}"); fi
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several evaluations share the card

@@ -86,6 +86,25 @@ def test_pd_baseline_cli_smoke(tmp_path, capsys):
     for ta, tb in zip(a["trials"], b["trials"], strict=True):
         assert tb["midpoint_error_cm"] == pytest.approx(ta["midpoint_error_cm"], abs=1e-3)
 
+    # An objective in the box's own (source) frame, from above onto the middle of its top face,
+    # lands there in the world (the box rests upright on the 0.5 m table: top at 0.6 m); a
+    # second object that the file does not name is an error unless --sample-missing.
+    top = {"object": str(box), "heading": [0, 0, -1], "midpoint": [0, 0, 0.05], "frame": "source"}
+    (tmp_path / "source.json").write_text(json.dumps([top]))
+    other = tmp_path / "other.obj"
+    trimesh.creation.box(extents=(0.05, 0.07, 0.08)).export(other)
+    argv = ["--objects", str(box), str(other), "--objectives", str(tmp_path / "source.json")]
+    assert main(common + argv) == 2
+    assert "has no objectives for 1 of the 2 objects" in capsys.readouterr().err
+    out_c = tmp_path / "c.json"
+    argv += ["--sample-missing", "--per-object", "1", "--json", str(out_c)]
+    assert main(common + argv) == 0
+    c = json.loads(out_c.read_text())
+    assert [t["object"] for t in c["trials"]] == [str(box), str(other)]
+    assert c["protocol"]["sample_missing"] is True
+    np.testing.assert_allclose(c["objectives"][0]["heading"], [0, 0, -1], atol=0.02)
+    np.testing.assert_allclose(c["objectives"][0]["midpoint"], [0, 0, 0.6], atol=0.01)
+
     # Clear errors, exit status 2.
     assert main(common + ["--objects", str(missing)]) == 2
     assert "no usable objects" in capsys.readouterr().err

@@ -360,13 +360,20 @@ def test_index_resolves_hand_names(scene):
     assert top == pytest.approx(0.5)
 
 
-def test_contacts_only_where_they_can_happen(scene):
+@pytest.mark.parametrize("table_contact", [True, False])
+def test_contacts_only_where_they_can_happen(scene, table_contact):
+    """Hand-object, object-table and (unless ``hand_table_contact`` is off, the paper's RaiSim
+    scenes) hand-table pairs collide; nothing else does."""
+    if not table_contact:
+        scene = build_scene(HAND, HAND.build(), SceneConfig(hand_table_contact=False))
     m, ix = scene.mj_model, scene.index
     hand = set(ix.hand_geom_ids)
     assert len(hand) == 5  # palm box + 4 capsules; the visual sphere stays off
     kind = {g: "hand" for g in hand} | {g: "object" for g in ix.piece_geom_ids}
     kind[ix.table_geom_id] = "table"
-    allowed = {("hand", "object"), ("hand", "table"), ("object", "table")}
+    allowed = {("hand", "object"), ("object", "table")} | (
+        {("hand", "table")} if table_contact else set()
+    )
     for g1 in range(m.ngeom):
         for g2 in range(g1 + 1, m.ngeom):
             hit = (m.geom_contype[g1] & m.geom_conaffinity[g2]) or (

@@ -25,7 +25,7 @@ from graspxl_jax.cli import (
     exit_status,
     import_command_line_hand,
 )
-from graspxl_jax.errors import GraspXLError, HandError
+from graspxl_jax.errors import GraspXLError, HandError, ObjectiveError
 from graspxl_jax.options import frozen, option
 
 PAPER = (  # the paper's Table 2, MANO: success %, midpoint cm, heading rad, rotation rad
@@ -57,7 +57,18 @@ class EvaluateOptions(SetOption, PrepareOptions, BackendOptions, ProgressOption)
     objects: tuple[str, ...] = option(help="list files, folders, names")
     per_object: int = option(5, metavar="K", help="objectives per object")
     objectives: str | None = option(
-        None, metavar="FILE", help="JSON objectives (docs/evaluation.md)"
+        None,
+        metavar="FILE",
+        help="JSON objectives (docs/evaluation.md); every object needs its own unless "
+        "--sample-missing",
+    )
+    sample_missing: bool = option(
+        False, help="with --objectives: sample --per-object objectives for objects it does not name"
+    )
+    no_filter: bool = option(
+        False,
+        help="keep objects outside the size rules (the 30 cm limit, ...): the paper's protocol "
+        "for its own objects",
     )
     seed: int = option(0, help="objective sampling seed")
     json: str | None = option(None, metavar="OUT", help="write the results here")
@@ -106,6 +117,7 @@ def run(args) -> dict:
     from graspxl_jax.evaluate import data, metrics
     from graspxl_jax.evaluate.objectives import match_objects, read_objectives
     from graspxl_jax.evaluate.protocol import evaluate
+    from graspxl_jax.objects import ObjectConfig
     from graspxl_jax.provenance import machine_record
 
     if args.per_object < 0 or args.max_worlds < 1 or args.attempts < 1:
@@ -118,7 +130,8 @@ def run(args) -> dict:
     who = choice.describe()
     specs = read_objectives(args.objectives) if args.objectives else []
     sources = data.resolve_sources(args.objects, args.data_root)
-    objects, dropped = data.prepare_objects(sources, args.object_cache, args.jobs)
+    config = ObjectConfig(apply_filter=False) if args.no_filter else None
+    objects, dropped = data.prepare_objects(sources, args.object_cache, args.jobs, config)
     for d in dropped:
         print(f"skipped {d['source']}: {d['status']} ({d['reason']})", file=sys.stderr)
     if not objects:
@@ -128,6 +141,13 @@ def run(args) -> dict:
         os.path.normpath(os.path.abspath(d["source"])) for d in dropped
     }
     matched = match_objects(specs, aliases, skipped)
+    unnamed = sorted({s for s, _ in objects} - {objects[k][0] for k in matched if k is not None})
+    if args.objectives and unnamed and not args.sample_missing:
+        raise ObjectiveError(
+            f"{args.objectives} has no objectives for {len(unnamed)} of the {len(objects)} "
+            f"objects, e.g. {unnamed[:3]}; give them objectives, or --sample-missing to sample "
+            f"{args.per_object} for each"
+        )
     result = evaluate(
         choice.spec,
         objects,
@@ -157,6 +177,8 @@ def run(args) -> dict:
         seed=args.seed,
         per_object=args.per_object,
         objectives_file=args.objectives,
+        sample_missing=args.sample_missing,
+        size_filter=not args.no_filter,
         phase=cfg.phase,
         grasp_steps=cfg.episode.grasp_steps,
         hold_steps=cfg.episode.hold_steps,

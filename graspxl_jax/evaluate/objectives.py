@@ -7,10 +7,17 @@ keys are ignored, so an evaluation's own JSON output can be fed back. An entry::
      "heading": [0.0, 0.0, -1.0],        # approach direction, world frame (mandatory)
      "roll": 0.5,                        # wrist roll about the heading (rad), optional
      "midpoint": [0.01, 0.0, 0.58],      # target hand midpoint, world frame, optional
-     "graspable": {"part": "handle"}}    # graspable-area selector (objects.areas), optional
+     "graspable": {"part": "handle"},    # graspable-area selector (objects.areas), optional
+     "frame": "world"}                   # or "source", optional (default "world")
 
-World frame = the env's: the object resting on the table at its settled rest pose. Missing
-``roll`` and ``midpoint`` take `graspxl_jax.env.make_objective`'s defaults.
+Frame ``world`` = the env's: the object resting on the table at its settled rest pose. Frame
+``source`` = the object's source file (its units, axes and origin, as a graspable selector's;
+a URDF's links posed at zero joint angles): heading and midpoint are carried to the world with
+the object, ``p_world = R_rest (p_source - com_in_source) * scale + pos_rest`` (`to_world`),
+and ``roll`` is measured as in the world frame but from `rotations.perpendicular` of the
+source-frame heading (the source's z axis in place of the world's). An objective in the source
+frame follows the object however it settles (a tipped object takes its objectives along).
+Missing ``roll`` and ``midpoint`` take `graspxl_jax.env.make_objective`'s defaults.
 """
 
 from __future__ import annotations
@@ -22,12 +29,16 @@ import zlib
 from collections.abc import Sequence
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
+from graspxl_jax import rotations as rot
 from graspxl_jax.env.objectives import HandExtent, ObjectData, Objective, sample_objective
 from graspxl_jax.errors import ObjectiveError
+from graspxl_jax.objects.asset import ObjectAsset
 
-_KEYS = {"object", "heading", "roll", "midpoint", "graspable"}
+_KEYS = {"object", "heading", "roll", "midpoint", "graspable", "frame"}
+FRAMES = ("world", "source")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,6 +51,7 @@ class ObjectiveSpec:
       roll: wrist roll (rad), or None for the default.
       midpoint: ``(3,)`` target midpoint, or None for the default.
       graspable: a graspable-area selector, or None for the object's own labels.
+      frame: ``"world"`` or ``"source"`` (the module docstring).
     """
 
     object: str
@@ -47,6 +59,7 @@ class ObjectiveSpec:
     roll: float | None = None
     midpoint: tuple[float, float, float] | None = None
     graspable: dict | list | None = None
+    frame: str = "world"
 
 
 def _vector(entry: dict, key: str, where: str) -> tuple[float, float, float] | None:
@@ -97,8 +110,45 @@ def parse_entries(entries, where: str = "objectives") -> list[ObjectiveSpec]:
         selector = entry.get("graspable")
         if selector is not None and not isinstance(selector, dict | list):
             raise ObjectiveError(f"{at}: graspable must be a selector object, got {selector!r}")
-        out.append(ObjectiveSpec(name, heading, roll, _vector(entry, "midpoint", at), selector))
+        frame = entry.get("frame", "world")
+        if frame not in FRAMES:
+            raise ObjectiveError(f"{at}: frame must be one of {list(FRAMES)}, got {frame!r}")
+        midpoint = _vector(entry, "midpoint", at)
+        out.append(ObjectiveSpec(name, heading, roll, midpoint, selector, frame))
     return out
+
+
+def to_world(spec: ObjectiveSpec, asset: ObjectAsset, rest_pos, rest_quat) -> ObjectiveSpec:
+    """A source-frame objective in the world frame of ``asset`` at its rest pose.
+
+    Args:
+      spec: an objective with ``frame="source"`` (others are returned as they are).
+      asset: its object (``meta`` ``scale`` and ``com_in_source``, 1 and 0 when absent).
+      rest_pos: ``(3,)``; rest_quat: ``(4,)`` w,x,y,z: the object frame's settled world pose.
+    """
+    if spec.frame != "source":
+        return spec
+    r = np.asarray(rot.quat_to_mat(jnp.asarray(rest_quat, jnp.float32)), np.float64)
+    scale = float(asset.meta.get("scale", 1.0))
+    com = np.asarray(asset.meta.get("com_in_source", (0.0, 0.0, 0.0)), np.float64)
+    h_src = np.asarray(spec.heading, np.float64) / np.linalg.norm(spec.heading)
+    heading = r @ h_src
+    roll = None
+    if spec.roll is not None:
+        frame = np.asarray(rot.heading_roll_frame(jnp.asarray(h_src), jnp.asarray(spec.roll)))
+        y = r @ frame[:, 1]
+        roll = float(rot.roll_about(jnp.asarray(heading), jnp.asarray(y)))
+    midpoint = None
+    if spec.midpoint is not None:
+        p = r @ ((np.asarray(spec.midpoint, np.float64) - com) * scale)
+        midpoint = tuple(float(x) for x in p + np.asarray(rest_pos, np.float64))
+    return dataclasses.replace(
+        spec,
+        heading=tuple(float(x) for x in heading),
+        roll=roll,
+        midpoint=midpoint,
+        frame="world",
+    )
 
 
 def read_objectives(path: str | pathlib.Path) -> list[ObjectiveSpec]:

@@ -39,6 +39,7 @@ from graspxl_jax.evaluate.objectives import (
     retry_keys,
     sample_objectives,
     to_entries,
+    to_world,
     trial_keys,
 )
 from graspxl_jax.hands import HandSpec, hand_id
@@ -149,6 +150,7 @@ def build_objectives(
                 tuple(float(x) for x in out.midpoint[w]) if "midpoint" in given else None,
             )
         obj = jax.tree.map(lambda x, w=w: x[w], env.objects)
+        spec = to_world(spec, asset, np.asarray(obj.rest_pos), np.asarray(obj.rest_quat))
         points = np.asarray(world_points(obj)[0])
         mask = (
             np.asarray(obj.graspable)

@@ -8,7 +8,8 @@ hand's own choice): hand ``HAND_BIT`` / ``OBJECT_BIT | TABLE_BIT``; object piece
 / ``HAND_BIT | TABLE_BIT``; table ``TABLE_BIT`` / ``HAND_BIT | OBJECT_BIT``. A pair collides
 when ``contype1 & conaffinity2 or contype2 & conaffinity1``, so hand-object, hand-table and
 object-table pairs collide and hand-hand pairs never do. Hand geoms that the bare hand marks as
-visual only (contype = conaffinity = 0) stay visual only.
+visual only (contype = conaffinity = 0) stay visual only. With ``hand_table_contact`` off the
+hand and the table leave each other's bit out, so only hand-object and object-table collide.
 
 Object slot: a free body whose frame is the object frame (origin at the centre of mass), with
 explicit inertia from the asset and P mesh geoms ``object_piece_<i>`` (mesh assets of the same
@@ -91,6 +92,10 @@ class SceneConfig:
       hand_box_capsules: every colliding hand box becomes the capsule along its longest side,
         of its larger other half width and its length (a diagnostic of the two engines' box
         collisions: MJX clips box faces, native MuJoCo runs CCD).
+      hand_table_contact: the hand collides with the table; False: it passes through it, as
+        in the paper's RaiSim scenes (its hand's collision mask leaves the table out), which
+        sample headings over the whole sphere, from below the table top too. The object
+        always rests on the table.
     """
 
     n_pieces: int = 8
@@ -116,6 +121,7 @@ class SceneConfig:
     hand_solimp: tuple[float, ...] = ()
     finger_gain: float = 1.0
     hand_box_capsules: bool = False
+    hand_table_contact: bool = True
 
     def __post_init__(self):
         if self.n_pieces < 1 or self.max_hull_vertices < 4:
@@ -216,7 +222,7 @@ def build_scene(
         pos=[0.0, 0.0, config.table_top - hz],
         friction=[config.table_friction, 0.005, 0.0001],
         contype=TABLE_BIT,
-        conaffinity=HAND_BIT | OBJECT_BIT,
+        conaffinity=(HAND_BIT if config.hand_table_contact else 0) | OBJECT_BIT,
         rgba=[0.55, 0.4, 0.3, 1.0],
     )
     body = spec.worldbody.add_body(name=OBJECT_BODY, pos=list(config.object_pos))
@@ -244,7 +250,7 @@ def _set_hand_bits(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     for g in spec.body(WRIST_BODY).find_all(mujoco.mjtObj.mjOBJ_GEOM):
         if g.contype or g.conaffinity:
             g.contype = HAND_BIT
-            g.conaffinity = OBJECT_BIT | TABLE_BIT
+            g.conaffinity = OBJECT_BIT | (TABLE_BIT if config.hand_table_contact else 0)
             if config.hand_solref:
                 g.solref = list(config.hand_solref)
             if config.hand_solimp:

@@ -1,6 +1,7 @@
 """Mass rules (issue 45): the shell rule on closed, hollow and open meshes, the paper's protocol,
 a URDF's stated mass and the user's mass / density. Meshes are built here; one `prepare`."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -207,3 +208,35 @@ def test_cli_mass_flag(tmp_path):
     assert main(["prepare", *args, "--mass", "0.25", "--cache-dir", str(tmp_path), "--quiet"]) == 0
     line = json.loads((tmp_path / "out" / "manifest.jsonl").read_text())
     assert line["status"] == "ok" and line["mass_kg"] == pytest.approx(0.25)
+
+
+def test_a_tensor_no_body_can_have_falls_back_to_the_mass_over_the_surface(monkeypatch, tmp_path):
+    """Two parts of the paper's PartNet test set (a mug's body and handle: a surface whose
+    signed volume nearly cancels) gave moments (0, 0, 0.0019), which the scene refuses. The
+    pipeline then spreads the same mass over the surface, and the cache prepares such an asset
+    again rather than hand it out."""
+    from graspxl_jax.objects import physics
+    from graspxl_jax.objects.cache import ObjectCache
+
+    assert physics.plausible_inertia([1.0, 1.0, 1.5])
+    for bad in ([0.0, 0.0, 1.0], [1.0, 1.0, 2.5], [1.0, np.nan, 1.0], [-1.0, 1.0, 1.0]):
+        assert not physics.plausible_inertia(bad)
+    good, _ = _mass(_cup())
+    real = physics.shell_mass_properties
+
+    def broken(*args, **kwargs):
+        return dataclasses.replace(real(*args, **kwargs), inertia=np.array([0.0, 0.0, 1e-3]))
+
+    monkeypatch.setattr(physics, "shell_mass_properties", broken)
+    props, _ = _mass(_cup())
+    assert props.model == "sheet" and physics.plausible_inertia(props.inertia)
+    assert props.mass == pytest.approx(good.mass)
+    monkeypatch.undo()
+
+    box = tmp_path / "box.obj"
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(box)
+    asset = prepare(str(box), ObjectConfig(), cache_dir=tmp_path / "cache")
+    cache = ObjectCache(tmp_path / "cache")
+    assert cache.get(asset.id) is not None
+    cache.put(dataclasses.replace(asset, inertia=np.array([0.0, 0.0, 1e-4], np.float32)))
+    assert cache.get(asset.id) is None

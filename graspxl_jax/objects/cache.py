@@ -19,6 +19,7 @@ import numpy as np
 from graspxl_jax.objects.asset import ASSET_VERSION, ObjectAsset
 from graspxl_jax.objects.config import ObjectConfig
 from graspxl_jax.objects.load import LabelledMesh
+from graspxl_jax.objects.physics import plausible_inertia
 
 PIPELINE_VERSION = 2
 """Bump when a change to the pipeline changes its output for the same inputs (2: the shell mass
@@ -63,14 +64,16 @@ class ObjectCache:
         return self.dir / asset_id[:2] / asset_id
 
     def get(self, asset_id: str) -> ObjectAsset | None:
-        """The cached asset, or None when absent or unreadable."""
+        """The cached asset, or None when absent, unreadable or without a body's mass and
+        inertia (one cached before the pipeline checked them is prepared again)."""
         path = self.path(asset_id)
         if not path.with_suffix(".json").is_file():
             return None
         try:
-            return ObjectAsset.load(path)
+            asset = ObjectAsset.load(path)
         except (OSError, ValueError, KeyError):
             return None
+        return asset if asset.mass > 0 and plausible_inertia(asset.inertia) else None
 
     def put(self, asset: ObjectAsset) -> None:
         """Store ``asset`` under its id."""

@@ -167,6 +167,15 @@ def principal(tensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(moments, 0.0), quat
 
 
+def plausible_inertia(moments) -> bool:
+    """Whether principal moments ``(3,)`` can be a body's: each positive (above 1e-6 of the
+    largest) and none above the sum of the other two (a 1e-6 slack for round-off)."""
+    m = np.asarray(moments, np.float64)
+    if m.shape != (3,) or not np.isfinite(m).all() or m.max() <= 0:
+        return False
+    return bool(np.all(m > 1e-6 * m.max()) and np.all(m <= (m.sum() - m) * (1 + 1e-6)))
+
+
 def mass_properties(solid: trimesh.Trimesh, density: float, method: str) -> MassProperties:
     """Mass, centre of mass and principal inertia of a closed solid of uniform ``density``.
 
@@ -223,7 +232,7 @@ def shell_mass_properties(
         solid, method = surface, "surface"
     if method == "convex_hull":
         mass = density * min(area * wall, solid.volume)
-        return _sheet(surface, mass, float(solid.volume), method)
+        return sheet(surface, mass, float(solid.volume), method)
     props = mass_properties(solid, density, method)
     material = area * wall
     if material >= props.volume:
@@ -239,7 +248,7 @@ def _nearly_closed(surface: trimesh.Trimesh, hull: trimesh.Trimesh) -> bool:
     return vector_area <= NEARLY_CLOSED * surface.area and 0 < surface.volume <= hull.volume
 
 
-def _sheet(surface: trimesh.Trimesh, mass: float, volume: float, method: str):
+def sheet(surface: trimesh.Trimesh, mass: float, volume: float, method: str) -> MassProperties:
     """`MassProperties` of ``mass`` kg spread evenly over the triangles."""
     tri = np.asarray(surface.triangles, np.float64)  # (m, 3, 3)
     area = np.asarray(surface.area_faces, np.float64)

@@ -232,6 +232,13 @@ def mass_properties(
             config.wall_thickness,
             area if reference_method != "convex_hull" else surface.area,
         )
+    if not physics.plausible_inertia(props.inertia):
+        # A surface whose signed volume nearly cancels (two Mug parts of the paper's PartNet
+        # test set: 6 cm^3 of a 10 cm mug) gives a tensor with negative moments: the same mass
+        # spread over the surface instead, which always has a body's inertia.
+        props = physics.sheet(
+            closed[0] if closed else surface, props.mass, props.volume, props.method
+        )
     if config.mass is not None:
         return props.scaled_to(config.mass), "mass"
     if config.density is not None:

@@ -290,3 +290,26 @@ def test_evaluate_policy_shipped_and_pd_are_what_they_say(capsys, monkeypatch, t
     assert f"error: no shipped policy for 'leap' (looked in {tmp_path / 'leap'})" in err, err
     assert main(["--policy", "pd", *argv]) == 2
     assert "error: --policy pd: for the PD baseline use --baseline pd" in capsys.readouterr().err
+
+
+def test_a_selector_is_prepared_with_the_settings_of_its_asset(tmp_path):
+    """A graspable selector re-prepares its object with the settings the asset was made with
+    (`evaluate --no-filter` keeps a 40 cm knife, so must its selector's asset)."""
+    import dataclasses
+
+    import trimesh
+
+    from graspxl_jax.evaluate.protocol import _asset_config, graspable_mask
+    from graspxl_jax.objects import ObjectConfig, prepare
+
+    long_box = tmp_path / "long.obj"
+    trimesh.creation.box((0.4, 0.03, 0.02)).export(long_box)
+    config = ObjectConfig(apply_filter=False, max_pieces=2)
+    asset = prepare(str(long_box), config, cache_dir=tmp_path / "cache")
+    assert _asset_config(asset) == config
+    half = {"halfspace": {"normal": [1, 0, 0], "offset": 0.0}}
+    mask = graspable_mask(str(long_box), asset, half, tmp_path / "cache")
+    assert 0.3 < mask.mean() < 0.7  # the +x half of the box
+    # An asset made before the settings were recorded: the defaults.
+    bare = dataclasses.replace(asset, meta={k: v for k, v in asset.meta.items() if k != "config"})
+    assert _asset_config(bare) == ObjectConfig()

@@ -43,7 +43,7 @@ from graspxl_jax.evaluate.objectives import (
     trial_keys,
 )
 from graspxl_jax.hands import HandSpec, hand_id
-from graspxl_jax.objects import ObjectAsset, prepare_contained
+from graspxl_jax.objects import ObjectAsset, ObjectConfig, prepare_contained
 from graspxl_jax.physics import resolve_backend
 from graspxl_jax.scene.build import SceneConfig
 
@@ -101,18 +101,30 @@ def plan_trials(
 def graspable_mask(source: str, asset: ObjectAsset, selector, cache_dir=None) -> np.ndarray:
     """The ``(N,)`` graspable mask of a selector on an asset's surface samples.
 
-    The object is prepared again with the selector (cached; in a contained worker), which
-    samples the same points.
+    The object is prepared again with the selector (cached; in a contained worker) and the
+    pipeline settings the asset was made with (its ``meta["config"]``: an object kept with
+    ``--no-filter`` stays kept), which samples the same points.
 
     Raises:
       MeshError: the selector does not fit the object, or the samples differ.
     """
-    labelled = prepare_contained(source, graspable=selector, cache_dir=cache_dir)
+    labelled = prepare_contained(
+        source, _asset_config(asset), graspable=selector, cache_dir=cache_dir
+    )
     if labelled.points.shape != asset.points.shape or not np.allclose(
         labelled.points, asset.points, atol=1e-6
     ):
         raise MeshError(f"{source}: the selector's asset does not sample the same points")
     return np.asarray(labelled.point_graspable, np.float32)
+
+
+def _asset_config(asset: ObjectAsset) -> ObjectConfig:
+    """The pipeline settings an asset records, or the defaults (an asset without them)."""
+    stored = asset.meta.get("config")
+    fields = {f.name for f in dataclasses.fields(ObjectConfig)}
+    if not isinstance(stored, dict) or set(stored) != fields:
+        return ObjectConfig()
+    return ObjectConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in stored.items()})
 
 
 def build_objectives(
@@ -138,6 +150,7 @@ def build_objectives(
     ids = [objects[t.object][1].id for t in trials]
     keys = trial_keys(seed, ids, [t.index for t in trials])
     out = jax.tree.map(np.array, sample_objectives(keys, env.objects, cfg, extent))
+    masks: dict[tuple[int, str], np.ndarray] = {}  # (object, selector): one prepare each
     for w, trial in enumerate(trials):
         spec, (source, asset) = trial.spec, objects[trial.object]
         if spec is None:
@@ -152,11 +165,13 @@ def build_objectives(
         obj = jax.tree.map(lambda x, w=w: x[w], env.objects)
         spec = to_world(spec, asset, np.asarray(obj.rest_pos), np.asarray(obj.rest_quat))
         points = np.asarray(world_points(obj)[0])
-        mask = (
-            np.asarray(obj.graspable)
-            if spec.graspable is None
-            else graspable_mask(source, asset, spec.graspable, cache_dir)
-        )
+        if spec.graspable is None:
+            mask = np.asarray(obj.graspable)
+        else:
+            key = (trial.object, json.dumps(spec.graspable, sort_keys=True))
+            if key not in masks:
+                masks[key] = graspable_mask(source, asset, spec.graspable, cache_dir)
+            mask = masks[key]
         try:
             o = make_objective(points, mask, spec.heading, spec.roll, spec.midpoint)
         except ObjectiveError as e:

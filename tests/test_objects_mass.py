@@ -171,6 +171,45 @@ def test_urdf_inertial_mass_is_used(tmp_path):
     assert half.mass == pytest.approx(0.3 / 8)
 
 
+def test_the_urdf_rule_joins_the_links_inertials(tmp_path):
+    """``mass_rule="urdf"``: each link's mass, centre of mass (``<origin>``, turned with its
+    ``rpy``) and inertia, joined by the parallel-axis rule, as the paper's simulator reads its
+    objects; a link without a complete ``<inertial>`` takes the shell rule."""
+    rpy = np.pi / 2  # link b's inertial turned 90 degrees about x: its iyy and izz swap
+    tensor = '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.003"/>'
+    urdf = tmp_path / "two.urdf"
+    urdf.write_text(
+        '<robot name="r"><link name="a"><inertial><origin xyz="0.01 0 0"/><mass value="0.3"/>'
+        f"{tensor}</inertial>"
+        '<collision><geometry><box size="0.05 0.04 0.03"/></geometry></collision></link>'
+        f'<link name="b"><inertial><origin xyz="0 0 0.01" rpy="{rpy} 0 0"/><mass value="0.1"/>'
+        f"{tensor}</inertial>"
+        '<collision><geometry><box size="0.02 0.02 0.04"/></geometry></collision></link>'
+        '<joint name="j" type="fixed"><parent link="a"/><child link="b"/>'
+        '<origin xyz="0 0 0.035"/></joint></robot>'
+    )
+    ca, cb = np.array([0.01, 0, 0]), np.array([0, 0, 0.045])
+    com = (0.3 * ca + 0.1 * cb) / 0.4
+    want = np.diag([0.001, 0.002, 0.003]) + np.diag([0.001, 0.003, 0.002])
+    for m, c in ((0.3, ca), (0.1, cb)):
+        d = c - com
+        want += m * (d @ d * np.eye(3) - np.outer(d, d))
+    mass, got_com, got = load_mesh(urdf).inertial
+    assert mass == pytest.approx(0.4)
+    np.testing.assert_allclose(got_com, com, atol=1e-12)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    props, mass_from = _mass(urdf, ObjectConfig(mass_rule="urdf"))
+    assert mass_from == "source" and props.model == "urdf" and props.mass == pytest.approx(0.4)
+    np.testing.assert_allclose(props.com, com, atol=1e-9)
+    np.testing.assert_allclose(np.sort(props.inertia), np.sort(np.linalg.eigvalsh(want)))
+    half, _ = _mass(urdf, ObjectConfig(mass_rule="urdf", scale="0.5"))
+    assert half.mass == pytest.approx(0.4 / 8) and half.com == pytest.approx(com / 2)
+    # The shell rule's distribution for a URDF without the inertia values.
+    props, mass_from = _mass(_write_urdf(tmp_path / "bare.urdf"), ObjectConfig(mass_rule="urdf"))
+    assert load_mesh(tmp_path / "bare.urdf").inertial is None
+    assert props.model != "urdf" and mass_from == "source" and props.mass == pytest.approx(0.3)
+
+
 def test_user_mass_and_density_win(tmp_path):
     urdf = _write_urdf(tmp_path / "two.urdf")
     props, mass_from = _mass(urdf, ObjectConfig(mass=0.5))
@@ -194,12 +233,13 @@ def test_the_cache_key_follows_the_mass_rule():
         for config in (
             ObjectConfig(),
             ObjectConfig(mass_rule="paper"),
+            ObjectConfig(mass_rule="urdf"),
             ObjectConfig(density=700.0),
             ObjectConfig(mass=0.2),
             ObjectConfig(wall_thickness=0.002),
         )
     }
-    assert len(keys) == 5
+    assert len(keys) == 6
 
 
 def test_cli_mass_flag(tmp_path):

@@ -26,6 +26,7 @@ from graspxl_jax.cli import (
     import_command_line_hand,
 )
 from graspxl_jax.errors import GraspXLError, HandError, ObjectiveError
+from graspxl_jax.objects.config import MASS_RULES
 from graspxl_jax.options import frozen, option
 
 PAPER = (  # the paper's Table 2, MANO: success %, midpoint cm, heading rad, rotation rad
@@ -69,6 +70,12 @@ class EvaluateOptions(SetOption, PrepareOptions, BackendOptions, ProgressOption)
         False,
         help="keep objects outside the size rules (the 30 cm limit, ...): the paper's protocol "
         "for its own objects",
+    )
+    mass_rule: str = option(
+        "shell",
+        choices=MASS_RULES,
+        help="the objects' masses (docs/objects.md): shell (default), paper, or urdf (a URDF's "
+        "own <inertial>: the paper's protocol for its own objects)",
     )
     seed: int = option(0, help="objective sampling seed")
     json: str | None = option(None, metavar="OUT", help="write the results here")
@@ -130,7 +137,7 @@ def run(args) -> dict:
     who = choice.describe()
     specs = read_objectives(args.objectives) if args.objectives else []
     sources = data.resolve_sources(args.objects, args.data_root)
-    config = ObjectConfig(apply_filter=False) if args.no_filter else None
+    config = ObjectConfig(apply_filter=not args.no_filter, mass_rule=args.mass_rule)
     objects, dropped = data.prepare_objects(sources, args.object_cache, args.jobs, config)
     for d in dropped:
         print(f"skipped {d['source']}: {d['status']} ({d['reason']})", file=sys.stderr)
@@ -179,6 +186,7 @@ def run(args) -> dict:
         objectives_file=args.objectives,
         sample_missing=args.sample_missing,
         size_filter=not args.no_filter,
+        mass_rule=args.mass_rule,
         phase=cfg.phase,
         grasp_steps=cfg.episode.grasp_steps,
         hold_steps=cfg.episode.hold_steps,

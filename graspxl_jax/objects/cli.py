@@ -57,7 +57,8 @@ class ObjectsPrepareOptions(Options):
     mass_rule: str = option(
         ObjectConfig.mass_rule,
         choices=MASS_RULES,
-        help="shell (default) | paper (980 kg/m^3 x the solid, for the paper's tables)",
+        help="shell (default) | paper (980 kg/m^3 x the solid, for the paper's tables) | urdf "
+        "(a URDF's own <inertial> per link, the paper's protocol on its own objects)",
     )
     mass: float | None = option(None, metavar="KG", help="every object's mass")
     density: float | None = option(None, metavar="KG_M3", help="the rule's density")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
-MASS_RULES = ("shell", "paper")
+MASS_RULES = ("shell", "paper", "urdf")
 """How `prepare` gives an object its mass (``ObjectConfig.mass_rule``; docs/objects.md, Physics)."""
 
 SHELL_DENSITY = 1000.0
@@ -29,8 +29,12 @@ class ObjectConfig:
       mass_rule: ``"shell"`` (default): the object's own solid, hollowed to a wall of
         ``wall_thickness`` where it is thicker, or for an open surface a wall of that thickness
         behind each face, at ``density``; ``"paper"``: the paper's protocol, its solid (the
-        convex hull of an open mesh) at one density, 980 kg/m^3 unless ``density`` is given.
-      density: kg/m^3 the user gives, or None for the rule's (``shell``: 1000, ``paper``: 980).
+        convex hull of an open mesh) at one density, 980 kg/m^3 unless ``density`` is given;
+        ``"urdf"``: a URDF's own ``<inertial>`` of each link (mass, centre of mass, inertia),
+        the links joined as one rigid body, as the paper's simulator reads its objects (a
+        source without one on every link takes the ``shell`` rule).
+      density: kg/m^3 the user gives, or None for the rule's (``shell``, ``urdf``: 1000,
+        ``paper``: 980).
         A given density wins over a mass the source states.
       wall_thickness: m, the wall of the ``shell`` rule (4 mm: fitted on the YCB masses).
       mass: kg the user gives, or None. It wins over everything; the rule's mass distribution
@@ -108,7 +112,7 @@ class ObjectConfig:
         """kg/m^3: ``density``, else the rule's (`SHELL_DENSITY` or `PAPER_DENSITY`)."""
         if self.density is not None:
             return float(self.density)
-        return SHELL_DENSITY if self.mass_rule == "shell" else PAPER_DENSITY
+        return PAPER_DENSITY if self.mass_rule == "paper" else SHELL_DENSITY
 
     def to_dict(self) -> dict:
         """JSON-able dict of all fields (tuples become lists)."""

@@ -35,6 +35,9 @@ class LabelledMesh:
       face_label: ``(m,)`` bool graspable label per face, or None (not given).
       mass: kg the source states (a URDF's ``<inertial><mass>``, summed over its links), or
         None.
+      inertial: a URDF's links' ``<inertial>`` joined as one rigid body, in the source frame:
+        ``(mass, com (3,), inertia (3, 3) about com)``, or None (not a URDF, or a link
+        without a complete ``<inertial>``).
     """
 
     vertices: np.ndarray
@@ -45,6 +48,7 @@ class LabelledMesh:
     digest: str
     face_label: np.ndarray | None = None
     mass: float | None = None
+    inertial: tuple[float, np.ndarray, np.ndarray] | None = None
 
     @property
     def extents(self) -> np.ndarray:
@@ -289,7 +293,43 @@ def _load_urdf(path: pathlib.Path) -> LabelledMesh:
     if not parts:
         raise ObjectError("empty_mesh", f"{path}: no mesh or primitive geometry in any link")
     mesh = from_parts(parts, path.stem, _digest(files))
-    return dataclasses.replace(mesh, mass=_urdf_mass(path, links.values()))
+    return dataclasses.replace(
+        mesh, mass=_urdf_mass(path, links.values()), inertial=_urdf_inertial(links, pose)
+    )
+
+
+def _urdf_inertial(links: dict, pose) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """The links' ``<inertial>`` (mass, ``<origin>``, ``<inertia>``) joined as one rigid body
+    at zero joint angles: ``(mass, com (3,), inertia (3, 3) about com)`` in the URDF's frame,
+    or None when a link lacks a positive mass or any of the six inertia values."""
+    masses, coms, tensors = [], [], []
+    for name, link in links.items():
+        elem = link.find("inertial")
+        if elem is None:
+            return None
+        mass, inertia = elem.find("mass"), elem.find("inertia")
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        try:
+            m = float(mass.get("value", ""))
+            xx, xy, xz, yy, yz, zz = (float(inertia.get(k, "")) for k in keys)
+        except (AttributeError, ValueError):
+            return None
+        if not (0 < m < float("inf")):
+            return None
+        frame = pose(name) @ _origin(elem)
+        r = frame[:3, :3]
+        masses.append(m)
+        coms.append(frame[:3, 3])
+        tensors.append(r @ np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) @ r.T)
+    total = float(sum(masses))
+    com = sum(m * c for m, c in zip(masses, coms, strict=True)) / total
+    inertia = np.zeros((3, 3))
+    for m, c, t in zip(masses, coms, tensors, strict=True):
+        d = c - com
+        inertia += t + m * (d @ d * np.eye(3) - np.outer(d, d))  # parallel axes
+    if not np.isfinite(inertia).all():
+        return None
+    return total, np.asarray(com, np.float64), inertia
 
 
 def _urdf_mass(path: pathlib.Path, links) -> float | None:

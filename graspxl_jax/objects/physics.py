@@ -23,9 +23,9 @@ class MassProperties:
       volume: m^3 of the solid they come from (not of the material, which is mass / density).
       method: which solid gave them: ``mesh``, ``union_of_parts``, ``union_of_pieces``,
         ``convex_hull`` or (`shell_mass_properties`) ``surface``, the signed volume of a
-        nearly closed surface.
-      model: how the material fills it: ``solid``, ``hollow`` (a wall inside the solid) or
-        ``sheet`` (a wall behind each face of an open surface).
+        nearly closed surface; ``urdf``: a URDF's own ``<inertial>`` (the ``urdf`` rule).
+      model: how the material fills it: ``solid``, ``hollow`` (a wall inside the solid),
+        ``sheet`` (a wall behind each face of an open surface) or ``urdf`` (as the URDF says).
     """
 
     mass: float

@@ -203,7 +203,11 @@ def mass_properties(
 ) -> tuple[physics.MassProperties, str]:
     """The object's mass properties by ``config.mass_rule``, and where its mass came from.
 
-    What the user gives wins over what the source states: ``config.mass`` (the rule's
+    With the ``urdf`` rule and a URDF whose every link has an ``<inertial>`` (`LabelledMesh.
+    inertial`), that: its mass (times ``factor**3``), centre of mass and inertia, scaled to
+    ``config.mass`` when given; a source without one, or one no body can have, takes the
+    ``shell`` rule. Otherwise, what the user gives wins over what the source states:
+    ``config.mass`` (the rule's
     distribution scaled to it), else the rule at ``config.density``, else the source's mass
     (``mesh.mass``, a URDF's ``<inertial>``, when ``config.source_mass``; times ``factor**3``
     when the pipeline scaled the source, so that its density stays), else the rule at its own
@@ -220,6 +224,22 @@ def mass_properties(
       (``config.density``), ``"source"`` or ``"rule"``.
     """
     density = config.material_density()
+    if config.mass_rule == "urdf" and mesh.inertial is not None:
+        mass, com, tensor = mesh.inertial
+        moments, quat = physics.principal(tensor * factor**5)
+        props = physics.MassProperties(
+            mass=mass * factor**3,
+            com=com * factor,
+            inertia=moments,
+            inertia_quat=quat,
+            volume=float(reference.volume),
+            method="urdf",
+            model="urdf",
+        )
+        if physics.plausible_inertia(moments):
+            return (
+                (props, "source") if config.mass is None else (props.scaled_to(config.mass), "mass")
+            )
     if config.mass_rule == "paper":
         props = physics.mass_properties(reference, density, reference_method)
     else:

@@ -53,7 +53,8 @@ def test_every_config_loads_and_its_overrides_apply():
         assert row.name in describe(row)
         if row.paper is not None:
             assert row.source.startswith("paper")
-    # Rows that differ only in evaluation share one run: 8 trainings for 26 policy rows.
+    # Rows that differ only in evaluation share one run: 8 trainings for 26 policy rows (the
+    # shipped policies' rows train nothing).
     assert len(trainings) == 8
     assert len(CATALOGUE.sharing(rows["t2-ours-mesh"].training)) == 12
     assert rows["t7-direction-mesh"].given == ("heading",)
@@ -74,6 +75,15 @@ def test_every_config_loads_and_its_overrides_apply():
         success=95.0, midpoint_cm=2.85, heading_rad=0.270, rotation_rad=0.306, contact=86.7
     )
     assert rows["t2-pd-mesh"].paper["success"] == 21.9
+    # The shipped policies on the paper's own PartNet test set: its protocol, its objectives.
+    pn = rows["pn-shipped-faive-partnet"]
+    assert pn.shipped and pn.hand == "faive" and pn.training is None and pn.per_object == 25
+    assert not pn.objects.filter and pn.objects.mass_rule == "urdf"
+    assert pn.objects.paper_objectives == "../shared/objects/graspxl_partnet_test"
+    assert pn.eval_overrides == ("scene.hand_table_contact=false",)
+    assert rows["pn-shipped-faive-partnet-table"].eval_overrides == ()
+    assert rows["pn-direction-mano-partnet"].given == ("heading",)
+    assert rows["pn-shipped-mano-partnet"].paper["success"] == 95.0
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"no object data beside the repo ({SHARED})")
@@ -126,6 +136,10 @@ def test_unknown_names_and_bad_rows(capsys, tmp_path):
         Row("x", **base)
     with pytest.raises(ExperimentError, match="needs a hand"):
         Row("x", baseline="pd", **base)
+    with pytest.raises(ExperimentError, match="needs a hand"):
+        Row("x", shipped=True, **base)
+    with pytest.raises(ExperimentError, match="exactly one"):
+        Row("x", shipped=True, training=row.training, **base)
     with pytest.raises(ExperimentError, match="given"):
         Row("x", training=row.training, given=("roll",), **base)
     with pytest.raises(ExperimentError, match="not"):
@@ -332,3 +346,41 @@ def test_tiny_experiment_end_to_end(tmp_path):
     text = render(load_catalogue(configs), root / "results")
     assert "| all | paper | 50.0 |" in text and "`tiny-all` |" in text
     assert "| ours | not run" not in text
+
+
+def test_a_set_with_the_papers_objectives_maps_them_to_its_objects(tmp_path):
+    """`paper_specs`: the first K of each object's label entries, in the source frame, each
+    matched to its prepared object (by its folder's URDF); a set without them: none."""
+    import pickle
+    import types
+
+    import numpy as np
+    import trimesh
+
+    from graspxl_jax.experiment.config import ObjectSet
+    from graspxl_jax.experiment.run import paper_specs
+
+    names = ("cup_1", "cup_2")
+    for name in names:
+        (tmp_path / name).mkdir()
+        trimesh.creation.box((0.04, 0.04, 0.04)).export(tmp_path / name / "top.obj")
+        (tmp_path / name / f"{name}.urdf").write_text(
+            f'<robot name="{name}"><link name="top"><collision><geometry>'
+            '<mesh filename="top.obj"/></geometry></collision></link></robot>'
+        )
+        entry = {
+            "target_center": np.zeros((1, 3)),
+            "target_direction": np.array([[0.0, 0.0, 1.0]]),
+            "short_axis": np.array([[1.0, 0.0, 0.0]]),
+            "rand_offset": np.array(0.0),
+        }
+        labels = {f"{name}_{k}": entry for k in range(3)}
+        (tmp_path / f"{name}_label.pkl").write_bytes(pickle.dumps(labels))
+    objects = ObjectSet("p", (str(tmp_path),), "", paper_objectives=str(tmp_path))
+    prepared = [
+        (str(tmp_path / n / f"{n}.urdf"), types.SimpleNamespace(name=n)) for n in reversed(names)
+    ]
+    specs, matched = paper_specs(objects, prepared, 2)
+    assert len(specs) == 4 and matched == [1, 1, 0, 0]
+    assert {s.frame for s in specs} == {"source"} and specs[0].heading == (0.0, 0.0, -1.0)
+    assert paper_specs(dataclasses.replace(objects, paper_objectives=None), prepared, 2) == ((), ())

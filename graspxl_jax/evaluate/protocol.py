@@ -137,8 +137,9 @@ def build_objectives(
 ) -> Objective:
     """Every world's objective: sampled (seeded per object and trial) or from its spec.
 
-    ``given``: the components of sampled objectives that are kept (the heading always is);
-    the others take their defaults, as for a file entry without them (the paper's Table 7).
+    ``given``: the components of an objective that are kept (the heading always is), sampled
+    or from a file; the others take their defaults, as for a file entry without them (the
+    paper's Table 7).
 
     Returns:
       `Objective` with leaves ``(N, ...)``.
@@ -153,7 +154,13 @@ def build_objectives(
     masks: dict[tuple[int, str], np.ndarray] = {}  # (object, selector): one prepare each
     for w, trial in enumerate(trials):
         spec, (source, asset) = trial.spec, objects[trial.object]
-        if spec is None:
+        if spec is not None:
+            spec = dataclasses.replace(
+                spec,
+                roll=spec.roll if "roll" in given else None,
+                midpoint=spec.midpoint if "midpoint" in given else None,
+            )
+        else:
             if set(given) >= set(COMPONENTS):
                 continue
             spec = ObjectiveSpec(

@@ -46,8 +46,14 @@ class ExperimentOptions(PrepareOptions, ProgressOption):
 def _list(catalogue) -> str:
     lines = []
     for row in catalogue.rows.values():
-        who = row.training.name if row.training else f"baseline {row.baseline}"
-        lines.append(f"{row.name:32s} {row.hand:8s} {who:28s} {row.objects.name}")
+        who = (
+            row.training.name
+            if row.training
+            else "shipped policy"
+            if row.shipped
+            else f"baseline {row.baseline}"
+        )
+        lines.append(f"{row.name:40s} {row.hand:8s} {who:28s} {row.objects.name}")
     return "\n".join(lines)
 
 

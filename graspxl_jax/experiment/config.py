@@ -59,6 +59,12 @@ class ObjectSet:
       graspable: procedural family -> graspable-area selector (`graspxl_jax.objects.areas`);
         objects of other families and meshes are graspable everywhere.
       scale: the objects pipeline's ``scale`` (``"keep"``, ``"objaverse:small"``, ...).
+      filter: the pipeline's size filter (``apply_filter``; off for the paper's own objects,
+        which it evaluated all of).
+      mass_rule: the pipeline's ``mass_rule`` (``"urdf"``: the URDFs' own ``<inertial>``).
+      paper_objectives: a repository-relative folder of the paper's objects whose label files
+        give the objectives (`graspxl_jax.evaluate.paper_objectives`: each object's
+        ``<name>_label.pkl``, the first ``per_object`` of its 25), or None for sampled ones.
     """
 
     name: str
@@ -66,6 +72,9 @@ class ObjectSet:
     note: str
     graspable: Mapping[str, object] = dataclasses.field(default_factory=dict)
     scale: str = "keep"
+    filter: bool = True
+    mass_rule: str = "shell"
+    paper_objectives: str | None = None
 
     def selector(self, source: str):
         """The graspable selector of one expanded source, or None for the whole object."""
@@ -123,9 +132,10 @@ class Row:
       paper: the paper's numbers for this row (keys of `METRICS`), or None (not in the paper).
       source: where the paper's numbers are printed (table, line, test set).
       differs: what differs from the paper's experiment, in a sentence or two.
-      training: the policy's training run; None for a baseline.
+      training: the policy's training run; None for a baseline or the shipped policy.
       baseline: ``"pd"`` for the PD baseline, else None.
-      hand: the baseline's hand (a training row takes its training's hand).
+      shipped: the row evaluates the shipped policy of ``hand`` (``graspxl_jax/policies``).
+      hand: the baseline's or shipped policy's hand (a training row takes its training's).
       given: objective components given to the policy (the others take their defaults).
       friction_spread: each object's friction is drawn uniformly within this of the scene's
         default friction (seeded per object); 0 keeps the default.
@@ -142,6 +152,7 @@ class Row:
     differs: str
     training: Training | None = None
     baseline: str | None = None
+    shipped: bool = False
     hand: str | None = None
     given: tuple[str, ...] = COMPONENTS
     friction_spread: float = 0.0
@@ -152,12 +163,12 @@ class Row:
         at = f"row {self.name!r}"
         if not self.name or self.name in COMMANDS or any(c in self.name for c in " /*?["):
             raise ExperimentError(f"{at}: a name is a word without / * ? [ and not {COMMANDS}")
-        if (self.training is None) == (self.baseline is None):
-            raise ExperimentError(f"{at}: give exactly one of training and baseline")
+        if (self.training is not None) + (self.baseline is not None) + self.shipped != 1:
+            raise ExperimentError(f"{at}: give exactly one of training, baseline and shipped")
         if self.baseline is not None and self.baseline not in BASELINES:
             raise ExperimentError(f"{at}: baseline must be one of {BASELINES}")
-        if self.baseline is not None and not self.hand:
-            raise ExperimentError(f"{at}: a baseline row needs a hand")
+        if (self.baseline is not None or self.shipped) and not self.hand:
+            raise ExperimentError(f"{at}: a baseline or shipped row needs a hand")
         if self.training is not None and self.hand not in (None, self.training.hand):
             raise ExperimentError(f"{at}: hand {self.hand!r} but training {self.training.hand!r}")
         if self.training is not None:

@@ -72,7 +72,9 @@ def prepare_set(
 
     names = expand_set(objects)
     paths = data.resolve_sources([_absolute(n) for n in names], data_root)
-    config = ObjectConfig(scale=objects.scale)
+    config = ObjectConfig(
+        scale=objects.scale, apply_filter=objects.filter, mass_rule=objects.mass_rule
+    )
     groups: dict[str, list[int]] = {}
     for i, name in enumerate(names):
         groups.setdefault(json.dumps(objects.selector(name), sort_keys=True), []).append(i)
@@ -87,6 +89,30 @@ def prepare_set(
         index = {paths[i]: i for i in members}
         dropped += [dict(d, source=names[index[d["source"]]]) for d in bad]
     return [(names[i], found[i]) for i in sorted(found)], dropped
+
+
+def paper_specs(objects: ObjectSet, prepared, per_object: int):
+    """The paper's objectives of a set with ``paper_objectives`` (the first ``per_object`` of
+    each object), matched to its prepared objects: ``(specs, matched)``, or ``((), ())``.
+
+    Raises:
+      ObjectiveError: a label file that does not map (`paper_objectives.convert`), or an
+        object without objectives.
+    """
+    if objects.paper_objectives is None:
+        return (), ()
+    from graspxl_jax.evaluate import paper_objectives
+    from graspxl_jax.evaluate.objectives import match_objects, parse_entries
+
+    folder = _absolute(objects.paper_objectives)
+    entries = paper_objectives.convert(folder, per_object=per_object)["objectives"]
+    specs = parse_entries(entries, objects.paper_objectives)
+    aliases = [
+        {name, asset.name, os.path.normpath(os.path.abspath(_absolute(name)))}
+        for name, asset in prepared
+    ]
+    matched = match_objects(specs, aliases, {e["object"] for e in entries})
+    return specs, matched
 
 
 def jitter_friction(objects, spread: float, seed: int, base: float):
@@ -220,6 +246,8 @@ def evaluate_row(
 
     if row.baseline:
         choice = control.build(row.baseline, row.hand)
+    elif row.shipped and policy is None:
+        choice = control.shipped(row.hand)
     elif policy is None:
         raise ExperimentError(f"{row.name}: no policy to evaluate (no baseline, no run)")
     else:
@@ -238,12 +266,15 @@ def evaluate_row(
         )
         scene_config = dataclasses.replace(scene_config, object_friction=None)
     k = per_object or row.per_object
+    specs, matched = paper_specs(row.objects, objects, k)
     result = evaluate(
         choice.spec,
         objects,
         cfg,
         choice.make,
         per_object=k,
+        specs=specs,
+        matched=matched,
         seed=row.seed,
         max_worlds=max_worlds,
         cache_dir=cache_dir,
@@ -261,6 +292,9 @@ def evaluate_row(
         seed=row.seed,
         per_object=k,
         objectives_file=None,
+        paper_objectives=row.objects.paper_objectives,
+        size_filter=row.objects.filter,
+        mass_rule=row.objects.mass_rule,
         phase=cfg.phase,
         grasp_steps=cfg.episode.grasp_steps,
         hold_steps=cfg.episode.hold_steps,
@@ -316,7 +350,7 @@ def run_experiment(
     if sum(x for x in (policy is not None, shipped, row.baseline is not None)) > 1:
         raise ExperimentError(f"{row.name}: give at most one of a baseline, --policy, --shipped")
     info: dict = dict(kind=row.baseline or "run")
-    if shipped:
+    if shipped or (row.shipped and policy is None):
         from graspxl_jax import control
 
         policy = control.shipped_policy_dir(row.hand)
@@ -398,6 +432,8 @@ def describe(row: Row, root: str | pathlib.Path = DEFAULT_ROOT, steps: int | Non
     lines = [f"experiment {row.name}: {row.source}"]
     if row.baseline:
         lines.append(f"  policy: baseline {row.baseline}, hand {row.hand}")
+    elif row.shipped:
+        lines.append(f"  policy: the shipped policy of hand {row.hand} (graspxl_jax/policies)")
     else:
         t = row.training
         cfg = t.config(steps)
@@ -419,8 +455,13 @@ def describe(row: Row, root: str | pathlib.Path = DEFAULT_ROOT, steps: int | Non
         ]
     lines += [
         f"  evaluation: {row.objects.name} = {', '.join(row.objects.sources)}"
-        f" (scale {row.objects.scale}), {row.per_object} objectives per object, "
-        f"given {'+'.join(row.given)}"
+        f" (scale {row.objects.scale}), {row.per_object} objectives per object"
+        + (
+            f" from the paper's {row.objects.paper_objectives}"
+            if row.objects.paper_objectives
+            else ""
+        )
+        + f", given {'+'.join(row.given)}"
         + (f", friction +-{row.friction_spread}" if row.friction_spread else ""),
         f"  paper: {row.paper or 'no number'}",
         f"  differs: {row.differs}",

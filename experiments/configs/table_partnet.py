@@ -1,0 +1,152 @@
+"""The shipped policies on the paper's own PartNet test set, with its own objectives (issue 48):
+Table 2's PD and Ours lines, Table 5's hands (and the real-mesh part of our test split), and
+Table 7's objective combinations, each evaluated as the paper's protocol evaluates it: all 48
+objects (no size filter), the URDFs' own masses, and the hand passing through the table as in
+the paper's RaiSim scenes (a second group keeps our table, which the policies trained with).
+"""
+
+from graspxl_jax.experiment.config import Group, Line, ObjectSet, Row, Table
+
+from ._common import HANDS, OURS, paper
+from .table5_hands import HAND_DIFFERS, LABEL
+from .table5_hands import PAPER as HAND_PAPER
+from .table7_objectives import COMBINATIONS
+
+PER_OBJECT = 25
+"""Each object's 25 objectives, as the paper (its ``<name>_label.pkl``, entries 0-24)."""
+
+THROUGH_TABLE = ("scene.hand_table_contact=false",)
+
+PARTNET_SET = ObjectSet(
+    "partnet-test",
+    ("../shared/objects/graspxl_partnet_test",),
+    "the paper's PartNet test set: 48 part-level objects (link top is the part to grasp), "
+    "its own objectives (each object's _label.pkl), no size filter, the URDFs' masses "
+    "(CC BY-NC 4.0, PartNet terms: evaluation only, never trained on)",
+    filter=False,
+    mass_rule="urdf",
+    paper_objectives="../shared/objects/graspxl_partnet_test",
+)
+REAL_MESH_SET = ObjectSet(
+    "test-real-mesh",
+    ("experiments/configs/test_realmesh.txt",),
+    "the real-mesh part of objects/test.txt: its 33 YCB scans, whole object graspable, our "
+    "sampled objectives (5 per object), in place of ShapeNet's 3993 test objects",
+)
+
+PARTNET_DIFFERS = (
+    "the paper's objects and objectives, its protocol (no size filter, URDF masses); our "
+    "shipped policy, trained on our training split (no PartNet object)"
+)
+SCENES = {  # key: (eval overrides, what differs)
+    "partnet": (THROUGH_TABLE, "the hand passes through the table, as in the paper's scenes"),
+    "partnet-table": ((), "the hand collides with the table, as in our training"),
+}
+PD_PAPER = paper(26.5, 4.30, 0.767, 0.857, 13.0)
+HAND_PAPER = {"mano": (OURS["procedural"], OURS["mesh"]), **HAND_PAPER}
+
+ROWS = []
+for scene, (overrides, scene_differs) in SCENES.items():
+    ROWS.append(
+        Row(
+            f"pn-pd-mano-{scene}",
+            PARTNET_SET,
+            PER_OBJECT,
+            PD_PAPER,
+            "paper Table 2, PD, PartNet",
+            f"{PARTNET_DIFFERS}; {scene_differs}; our PD baseline is a heuristic closed-hand "
+            "reference driven by the env's guidance, not SynH2R's optimised references.",
+            baseline="pd",
+            hand="mano",
+            eval_overrides=overrides,
+        )
+    )
+    for hand in HANDS:
+        partnet_paper = HAND_PAPER[hand][0]
+        where = "Table 2, Ours" if hand == "mano" else f"Table 5, {LABEL[hand]}"
+        ROWS.append(
+            Row(
+                f"pn-shipped-{hand}-{scene}",
+                PARTNET_SET,
+                PER_OBJECT,
+                partnet_paper,
+                f"paper {where}, PartNet" if partnet_paper else "not in paper",
+                f"{PARTNET_DIFFERS}; {scene_differs}"
+                + ("" if hand == "mano" else f"; {HAND_DIFFERS[hand]}")
+                + ".",
+                shipped=True,
+                hand=hand,
+                eval_overrides=overrides,
+            )
+        )
+    for key, (label, given, partnet_paper, _) in COMBINATIONS.items():
+        ROWS.append(
+            Row(
+                f"pn-{key}-mano-{scene}",
+                PARTNET_SET,
+                PER_OBJECT,
+                partnet_paper,
+                f"paper Table 7, {label}, PartNet",
+                f"the paper's objectives of pn-shipped-mano-{scene}, the components not "
+                f"given at our defaults; {PARTNET_DIFFERS}; {scene_differs}.",
+                shipped=True,
+                hand="mano",
+                given=given,
+                eval_overrides=overrides,
+            )
+        )
+for hand in HANDS:
+    ROWS.append(
+        Row(
+            f"pn-shipped-{hand}-real-mesh",
+            REAL_MESH_SET,
+            5,
+            HAND_PAPER[hand][1],
+            f"paper {'Table 2, Ours' if hand == 'mano' else f'Table 5, {LABEL[hand]}'}, ShapeNet"
+            if HAND_PAPER[hand][1]
+            else "not in paper",
+            "YCB scans of our test split instead of ShapeNet objects; our shipped policy"
+            + ("" if hand == "mano" else f"; {HAND_DIFFERS[hand]}")
+            + ".",
+            shipped=True,
+            hand=hand,
+        )
+    )
+
+THROUGH = Group("PartNet test set, the paper's objectives, hand through the table (paper's)")
+TABLE_ON = Group("PartNet test set, the paper's objectives, hand against the table (ours)")
+REAL = Group(
+    "real meshes (ours: the YCB scans of objects/test.txt; paper: ShapeNet)",
+    ("success", "midpoint_cm", "heading_rad", "rotation_rad"),
+)
+
+TABLES = [
+    Table(
+        "partnet",
+        "The shipped policies on the paper's PartNet test set (Tables 2, 5 and 7)",
+        (THROUGH, TABLE_ON, REAL),
+        (Line("PD (MANO)", ("pn-pd-mano-partnet", "pn-pd-mano-partnet-table", None)),)
+        + tuple(
+            Line(
+                f"{LABEL.get(hand, 'MANO')}, shipped",
+                (
+                    f"pn-shipped-{hand}-partnet",
+                    f"pn-shipped-{hand}-partnet-table",
+                    f"pn-shipped-{hand}-real-mesh",
+                ),
+            )
+            for hand in HANDS
+        )
+        + tuple(
+            Line(
+                f"MANO, shipped, {label}",
+                (f"pn-{key}-mano-partnet", f"pn-{key}-mano-partnet-table", None),
+            )
+            for key, (label, *_) in COMBINATIONS.items()
+        ),
+        note="The paper's numbers beside each PartNet cell are its Table 2 (PD, Ours), Table 5 "
+        "(other hands) and Table 7 (objective combinations) PartNet lines; beside the real-mesh "
+        "cells its ShapeNet lines. LEAP is not in the paper. Our policies never saw a PartNet "
+        "object, nor a hand that passes through the table.",
+    )
+]

@@ -13,14 +13,20 @@ import pathlib
 import sys
 
 from graspxl_jax.atomic import write_text
-from graspxl_jax.cli import PrepareOptions, ProgressOption, enable_compile_cache, fail
+from graspxl_jax.cli import (
+    BackendOptions,
+    PrepareOptions,
+    ProgressOption,
+    enable_compile_cache,
+    fail,
+)
 from graspxl_jax.errors import GraspXLError
 from graspxl_jax.experiment.config import DEFAULT_CONFIGS, DEFAULT_ROOT
 from graspxl_jax.options import frozen, option
 
 
 @frozen
-class ExperimentOptions(PrepareOptions, ProgressOption):
+class ExperimentOptions(PrepareOptions, BackendOptions, ProgressOption):
     """The experiment command's options."""
 
     PROG = "python -m graspxl_jax.experiment"
@@ -103,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
                 data_root=args.data_root,
                 max_worlds=args.max_worlds,
                 progress=not args.no_progress,
+                backend=args.backend,
+                threads=args.threads,
             )
     except GraspXLError as e:
         return fail(e)

@@ -157,6 +157,8 @@ def ensure_trained(
     jobs: int = 1,
     data_root=None,
     progress: bool = True,
+    backend: str = "auto",
+    threads: int | None = None,
 ) -> dict:
     """Train the row's run into ``run_dir``, or resume it there (a complete run is checked
     against the row's training and returned as it is).
@@ -189,6 +191,8 @@ def ensure_trained(
         resume=resume,
         progress=progress,
         max_seconds=None if max_minutes is None else 60 * max_minutes,
+        backend=backend,
+        threads=threads,
     )
     steps_before = before["steps_done"] if before else 0
     if manifest["steps_done"] > steps_before:
@@ -229,6 +233,8 @@ def evaluate_row(
     max_worlds: int = 4096,
     progress: bool = True,
     resume_dir: str | pathlib.Path | None = None,
+    backend: str = "auto",
+    threads: int | None = None,
 ) -> dict:
     """Evaluate a policy directory (or the row's baseline) on the row's objects.
 
@@ -284,6 +290,8 @@ def evaluate_row(
         resume_dir=resume_dir,
         resume_key=json.dumps(dict(row=row.to_dict(), **who), sort_keys=True, default=str),
         policy_digest=choice.policy.digest if choice.policy is not None else "",
+        backend=backend,
+        threads=threads,
     )
     protocol = dict(
         hand=choice.spec.name,
@@ -321,6 +329,8 @@ def run_experiment(
     data_root=None,
     max_worlds: int = 4096,
     progress: bool = True,
+    backend: str = "auto",
+    threads: int | None = None,
     log=print,
 ) -> dict | None:
     """Train (or resume, or reuse) the row's policy, evaluate it, write its result JSON.
@@ -337,6 +347,7 @@ def run_experiment(
       cache_dir, jobs, data_root: objects preparation (see `prepare_set`).
       max_worlds: most worlds per evaluation batch.
       progress: progress bars.
+      backend, threads: the physics of training and evaluation (`graspxl_jax.physics`).
       log: where status lines go.
 
     Returns:
@@ -371,6 +382,8 @@ def run_experiment(
             jobs=jobs,
             data_root=data_root,
             progress=progress,
+            backend=backend,
+            threads=threads,
         )
         done, total = manifest["steps_done"], manifest["total_steps"]
         if done < total and not partial:
@@ -396,6 +409,8 @@ def run_experiment(
         max_worlds=max_worlds,
         progress=progress,
         resume_dir=partial_dir,
+        backend=backend,
+        threads=threads,
     )
     if policy is not None:
         info["steps_done"] = evaluation["protocol"].get("steps_done", info.get("steps_done"))

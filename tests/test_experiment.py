@@ -384,3 +384,23 @@ def test_a_set_with_the_papers_objectives_maps_them_to_its_objects(tmp_path):
     assert len(specs) == 4 and matched == [1, 1, 0, 0]
     assert {s.frame for s in specs} == {"source"} and specs[0].heading == (0.0, 0.0, -1.0)
     assert paper_specs(dataclasses.replace(objects, paper_objectives=None), prepared, 2) == ((), ())
+
+
+def test_a_result_far_from_the_paper_gets_its_failures_broken_down():
+    from graspxl_jax.experiment.table import _note, breakdown, category
+
+    assert category("../shared/objects/graspxl_partnet_test/Knife_404/Knife_404.urdf") == "Knife"
+    assert category("../shared/objects/ycb/022_windex_bottle.ply") == "022_windex_bottle"
+    assert category("procedural:wine_glass-0112") == "wine_glass"
+    trials = [
+        {"object": f"/x/{name}_{i}/{name}_{i}.urdf", "success": ok}
+        for name, i, ok in (("Mug", 1, True), ("Mug", 2, False), ("Knife", 1, False))
+    ]
+    result = {"overall": {"success_rate": 1 / 3, "outcomes": {"success": 1, "dropped": 2}}}
+    result["trials"] = trials
+    text = breakdown(result)
+    assert "success 33 %, dropped 67 %" in text and "Knife 0 % of 1; Mug 50 % of 2" in text
+    row = CATALOGUE.rows["pn-shipped-mano-partnet"]
+    assert "-61.7 points from the paper's success" in _note(row, result)
+    result["overall"]["success_rate"] = 0.9
+    assert "points from the paper" not in _note(row, result)

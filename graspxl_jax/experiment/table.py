@@ -158,6 +158,37 @@ def _minutes(sessions: list[dict]) -> str:
     return f"{total:.1f} min of training recorded on {', '.join(kinds)}"
 
 
+BREAKDOWN_GAP = 10.0
+"""A result this many points or more from the paper's success gets its failures broken down."""
+
+
+def category(source: str) -> str:
+    """An object's category: a procedural family, or the first word of a file's name when it is
+    a word (``Earphone_10000_band.urdf``: ``Earphone``), else the file's name."""
+    if source.startswith("procedural:"):
+        return source.removeprefix("procedural:").rsplit("-", 1)[0]
+    stem = pathlib.PurePath(source).stem
+    head = stem.split("_")[0]
+    return head if head.isalpha() else stem
+
+
+def breakdown(result: dict) -> str:
+    """Where the trials end (`graspxl_jax.evaluate.metrics.outcomes`) and the success per
+    object category, in a sentence."""
+    outcomes = result["overall"].get("outcomes", {})
+    n = max(1, sum(outcomes.values()))
+    ends = ", ".join(f"{k} {100 * v / n:.0f} %" for k, v in outcomes.items() if v)
+    per: dict[str, list[int]] = {}
+    for t in result.get("trials", []):
+        tally = per.setdefault(category(t["object"]), [0, 0])
+        tally[0] += bool(t["success"])
+        tally[1] += 1
+    cats = sorted(per.items(), key=lambda kv: (kv[1][0] / kv[1][1], kv[0]))
+    shown = "; ".join(f"{c} {100 * a / b:.0f} % of {b}" for c, (a, b) in cats[:8])
+    more = f" (and {len(cats) - 8} more)" if len(cats) > 8 else ""
+    return f"Outcomes: {ends}. Success by category, lowest first: {shown}{more}."
+
+
 def _note(row: Row, result: dict | None) -> str:
     run = f"`make experiment NAME={row.name}`"
     if result is None:
@@ -182,7 +213,13 @@ def _note(row: Row, result: dict | None) -> str:
         if skipped:
             status += f"; {skipped} objects skipped"
     training = f" Policy: training `{row.training.name}`." if row.training else ""
-    return f"- `{row.name}` ({run}): {status}. Differs: {row.differs}{training}"
+    why = ""
+    paper = (row.paper or {}).get("success")
+    if result is not None and paper is not None:
+        gap = 100 * result["overall"]["success_rate"] - paper
+        if abs(gap) >= BREAKDOWN_GAP:
+            why = f" {gap:+.1f} points from the paper's success. {breakdown(result)}"
+    return f"- `{row.name}` ({run}): {status}. Differs: {row.differs}{training}{why}"
 
 
 def _trainings(catalogue: Catalogue, results: dict[str, dict]) -> list[str]:

@@ -53,9 +53,9 @@ def test_every_config_loads_and_its_overrides_apply():
         assert row.name in describe(row)
         if row.paper is not None:
             assert row.source.startswith("paper")
-    # Rows that differ only in evaluation share one run: 8 trainings for 26 policy rows (the
+    # Rows that differ only in evaluation share one run: 9 trainings for 28 policy rows (the
     # shipped policies' rows train nothing).
-    assert len(trainings) == 8
+    assert len(trainings) == 9
     assert len(CATALOGUE.sharing(rows["t2-ours-mesh"].training)) == 12
     assert rows["t7-direction-mesh"].given == ("heading",)
     assert rows["friction-random"].friction_spread == pytest.approx(0.3)
@@ -84,6 +84,9 @@ def test_every_config_loads_and_its_overrides_apply():
     assert rows["pn-shipped-faive-partnet-table"].eval_overrides == ()
     assert rows["pn-direction-mano-partnet"].given == ("heading",)
     assert rows["pn-shipped-mano-partnet"].paper["success"] == 95.0
+    paper_run = rows["pn-paper-mano-partnet"].training.config()  # the paper's protocol
+    assert paper_run.total_steps == 40_000_000 and paper_run.scene.hand_table_contact is False
+    assert {c.phase for c in plan_chunks(paper_run)} == {"fixed", "free"}
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"no object data beside the repo ({SHARED})")
@@ -380,10 +383,11 @@ def test_a_set_with_the_papers_objectives_maps_them_to_its_objects(tmp_path):
     prepared = [
         (str(tmp_path / n / f"{n}.urdf"), types.SimpleNamespace(name=n)) for n in reversed(names)
     ]
-    specs, matched = paper_specs(objects, prepared, 2)
-    assert len(specs) == 4 and matched == [1, 1, 0, 0]
+    specs, matched, source = paper_specs(objects, prepared, 2)
+    assert len(specs) == 4 and matched == [1, 1, 0, 0] and len(source["sha256"]) == 2
     assert {s.frame for s in specs} == {"source"} and specs[0].heading == (0.0, 0.0, -1.0)
-    assert paper_specs(dataclasses.replace(objects, paper_objectives=None), prepared, 2) == ((), ())
+    none = paper_specs(dataclasses.replace(objects, paper_objectives=None), prepared, 2)
+    assert none == ((), (), None)
 
 
 def test_a_result_far_from_the_paper_gets_its_failures_broken_down():

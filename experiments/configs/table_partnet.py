@@ -5,7 +5,7 @@ objects (no size filter), the URDFs' own masses, and the hand passing through th
 the paper's RaiSim scenes (a second group keeps our table, which the policies trained with).
 """
 
-from graspxl_jax.experiment.config import Group, Line, ObjectSet, Row, Table
+from graspxl_jax.experiment.config import Group, Line, ObjectSet, Row, Table, Training
 
 from ._common import HANDS, OURS, paper
 from .table5_hands import HAND_DIFFERS, LABEL
@@ -34,6 +34,30 @@ REAL_MESH_SET = ObjectSet(
     "sampled objectives (5 per object), in place of ShapeNet's 3993 test objects",
 )
 
+MIXED_TRAIN_SET = ObjectSet(
+    "graspxl-mixed-train",
+    ("../shared/objects/graspxl_mixed_train",),
+    "the paper's own 58 training objects alone (graspxl_mixed_train: link top the object, "
+    "bottom a ~1 g dummy; whole object graspable), no size filter, the URDFs' masses "
+    "(CC BY-NC 4.0: a record of the paper's protocol, never a shipped policy)",
+    filter=False,
+    mass_rule="urdf",
+)
+PAPER_TRAINING = Training(
+    "paper-mano",
+    "mano",
+    MIXED_TRAIN_SET,
+    (
+        "total_steps=40000000",
+        "ppo.num_envs=512",
+        "curriculum.chunk_steps=2000000",
+        *THROUGH_TABLE,
+    ),
+    "the paper's protocol: its per-step policy and two phases (fixed 80 %, then free), its "
+    "hand that passes through the table, 40 M control steps at CPU sizes (512 worlds, 2 M-step "
+    "chunks; the paper: ~440 M)",
+)
+
 PARTNET_DIFFERS = (
     "the paper's objects and objectives, its protocol (no size filter, URDF masses); our "
     "shipped policy, trained on our training split (no PartNet object)"
@@ -58,6 +82,20 @@ for scene, (overrides, scene_differs) in SCENES.items():
             "reference driven by the env's guidance, not SynH2R's optimised references.",
             baseline="pd",
             hand="mano",
+            eval_overrides=overrides,
+        )
+    )
+    ROWS.append(
+        Row(
+            f"pn-paper-mano-{scene}",
+            PARTNET_SET,
+            PER_OBJECT,
+            OURS["procedural"],
+            "paper Table 2, Ours, PartNet",
+            f"the paper's objects and objectives, its protocol (no size filter, URDF masses); "
+            f"trained on the paper's 58 training objects with its curriculum, 40 M steps (the "
+            f"paper: ~440 M); {scene_differs}.",
+            training=PAPER_TRAINING,
             eval_overrides=overrides,
         )
     )
@@ -125,7 +163,13 @@ TABLES = [
         "partnet",
         "The shipped policies on the paper's PartNet test set (Tables 2, 5 and 7)",
         (THROUGH, TABLE_ON, REAL),
-        (Line("PD (MANO)", ("pn-pd-mano-partnet", "pn-pd-mano-partnet-table", None)),)
+        (
+            Line("PD (MANO)", ("pn-pd-mano-partnet", "pn-pd-mano-partnet-table", None)),
+            Line(
+                "MANO, the paper's protocol (40 M steps)",
+                ("pn-paper-mano-partnet", "pn-paper-mano-partnet-table", None),
+            ),
+        )
         + tuple(
             Line(
                 f"{LABEL.get(hand, 'MANO')}, shipped",

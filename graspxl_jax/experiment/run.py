@@ -93,26 +93,28 @@ def prepare_set(
 
 def paper_specs(objects: ObjectSet, prepared, per_object: int):
     """The paper's objectives of a set with ``paper_objectives`` (the first ``per_object`` of
-    each object), matched to its prepared objects: ``(specs, matched)``, or ``((), ())``.
+    each object), matched to its prepared objects: ``(specs, matched, source)`` (``source``:
+    the label files and their digests), or ``((), (), None)``.
 
     Raises:
       ObjectiveError: a label file that does not map (`paper_objectives.convert`), or an
         object without objectives.
     """
     if objects.paper_objectives is None:
-        return (), ()
+        return (), (), None
     from graspxl_jax.evaluate import paper_objectives
     from graspxl_jax.evaluate.objectives import match_objects, parse_entries
 
     folder = _absolute(objects.paper_objectives)
-    entries = paper_objectives.convert(folder, per_object=per_object)["objectives"]
+    converted = paper_objectives.convert(folder, per_object=per_object)
+    entries = converted["objectives"]
     specs = parse_entries(entries, objects.paper_objectives)
     aliases = [
         {name, asset.name, os.path.normpath(os.path.abspath(_absolute(name)))}
         for name, asset in prepared
     ]
     matched = match_objects(specs, aliases, {e["object"] for e in entries})
-    return specs, matched
+    return specs, matched, converted["source"]
 
 
 def jitter_friction(objects, spread: float, seed: int, base: float):
@@ -272,7 +274,7 @@ def evaluate_row(
         )
         scene_config = dataclasses.replace(scene_config, object_friction=None)
     k = per_object or row.per_object
-    specs, matched = paper_specs(row.objects, objects, k)
+    specs, matched, labels = paper_specs(row.objects, objects, k)
     result = evaluate(
         choice.spec,
         objects,
@@ -296,6 +298,7 @@ def evaluate_row(
     protocol = dict(
         hand=choice.spec.name,
         **who,
+        **({"plans": bool(choice.policy.plans)} if choice.policy is not None else {}),
         **({"policy_digest": choice.policy.digest} if choice.policy is not None else {}),
         seed=row.seed,
         per_object=k,
@@ -311,6 +314,10 @@ def evaluate_row(
         given=list(row.given),
         friction=frictions,
     )
+    if labels is not None:
+        # The paper's objectives are its data (CC BY-NC): the result names their files and
+        # digests instead of holding them.
+        result["objectives"] = dict(paper_objectives=labels)
     return dict(protocol=protocol, skipped_objects=dropped, **result)
 
 

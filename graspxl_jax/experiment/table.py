@@ -123,7 +123,11 @@ def _steps(result: dict) -> str:
     if policy.get("kind") == "pd":
         return "PD"
     steps = policy.get("steps_done")
-    return "?" if steps is None else f"{steps / 1e6:.1f} M"
+    if steps is None:
+        return "?"
+    if result.get("protocol", {}).get("plans"):  # a grasp-plan policy steps once an episode
+        return f"{steps / 1e3:.0f} k episodes"
+    return f"{steps / 1e6:.1f} M"
 
 
 def _block(table: Table, g: int, catalogue: Catalogue, results: dict[str, dict]) -> list[str]:

@@ -436,9 +436,9 @@ def test_solver_and_bench_overrides(scene):
 
 def test_the_ab_knobs_reach_the_model(scene):
     """Issue 46's physics knobs: ``object_condim`` and ``object_torsional`` on every piece,
-    ``hand_solref`` / ``hand_solimp`` / ``hand_friction`` on every colliding hand geom,
-    ``finger_gain`` on the hand's own actuators' kp and force limits but not the wrist's; their
-    defaults leave the model as it was; bad values are refused."""
+    ``hand_solref`` / ``hand_solimp`` on every colliding hand geom, ``finger_gain`` on the
+    hand's own actuators' kp and force limits but not the wrist's; their defaults leave the
+    model as it was; bad values are refused."""
     m0 = scene.mj_model
     cfg = SceneConfig(
         object_condim=4,
@@ -446,7 +446,6 @@ def test_the_ab_knobs_reach_the_model(scene):
         hand_solref=(0.005, 1.0),
         hand_solimp=(0.5, 0.99, 0.0001, 0.5, 2.0),
         finger_gain=2.0,
-        hand_friction=0.1,
     )
     m = build_scene(HAND, HAND.build(), cfg).mj_model
     pieces = [i for i in range(m.ngeom) if m.geom_contype[i] == OBJECT_BIT]
@@ -457,9 +456,6 @@ def test_the_ab_knobs_reach_the_model(scene):
     np.testing.assert_allclose(m.geom_solref[hand], [[0.005, 1.0]] * len(hand))
     np.testing.assert_allclose(m.geom_solimp[hand, :3], [[0.5, 0.99, 0.0001]] * len(hand))
     np.testing.assert_array_equal(m.geom_solref[pieces], m0.geom_solref[pieces])
-    np.testing.assert_allclose(m.geom_friction[hand, 0], 0.1)  # the hand's sliding friction
-    np.testing.assert_array_equal(m.geom_friction[hand, 1:], m0.geom_friction[hand, 1:])
-    np.testing.assert_array_equal(m.geom_friction[pieces, 0], m0.geom_friction[pieces, 0])
     wrist = slice(0, 6)
     np.testing.assert_array_equal(m.actuator_gainprm[wrist], m0.actuator_gainprm[wrist])
     np.testing.assert_allclose(m.actuator_gainprm[6:, 0], 2 * m0.actuator_gainprm[6:, 0])
@@ -472,7 +468,6 @@ def test_the_ab_knobs_reach_the_model(scene):
         dict(hand_solimp=(0.9, 0.95)),
         dict(finger_gain=0.0),
         dict(object_torsional=-1.0),
-        dict(hand_friction=-0.5),
     ):
         with pytest.raises(SceneError):
             SceneConfig(**bad)

@@ -40,7 +40,6 @@ NULLABLE = {
     "network.policy_init_std": float,
     "scene.iterations": int,
     "scene.object_friction": float,
-    "scene.hand_friction": float,
 }
 """Keys that may hold None, with the type of their other values (a ConfigDict field that
 starts as None takes any type, so the overrides check these)."""

@@ -92,9 +92,6 @@ class SceneConfig:
       hand_box_capsules: every colliding hand box becomes the capsule along its longest side,
         of its larger other half width and its length (a diagnostic of the two engines' box
         collisions: MJX clips box faces, native MuJoCo runs CCD).
-      hand_friction: sliding friction of every colliding hand geom; None: the hand's own. A
-        hand-object contact takes the object's larger one (3.0), so with a low
-        ``table_friction`` this sets how the hand slides on the table alone.
       hand_table_contact: the hand collides with the table; False: it passes through it, as
         in the paper's RaiSim scenes (its hand's collision mask leaves the table out), which
         sample headings over the whole sphere, from below the table top too. The object
@@ -124,7 +121,6 @@ class SceneConfig:
     hand_solimp: tuple[float, ...] = ()
     finger_gain: float = 1.0
     hand_box_capsules: bool = False
-    hand_friction: float | None = None
     hand_table_contact: bool = True
 
     def __post_init__(self):
@@ -145,8 +141,6 @@ class SceneConfig:
                 "hand_solref takes 2 values and hand_solimp 5 (or none: the hand's own), got "
                 f"{self.hand_solref} and {self.hand_solimp}"
             )
-        if self.hand_friction is not None and not self.hand_friction >= 0:
-            raise SceneError(f"hand_friction must be >= 0 or None, got {self.hand_friction}")
         if self.finger_gain <= 0 or self.object_torsional < 0:
             raise SceneError(
                 f"finger_gain must be > 0 and object_torsional >= 0, got {self.finger_gain} "
@@ -261,8 +255,6 @@ def _set_hand_bits(spec: mujoco.MjSpec, config: SceneConfig) -> None:
                 g.solref = list(config.hand_solref)
             if config.hand_solimp:
                 g.solimp = list(config.hand_solimp)
-            if config.hand_friction is not None:
-                g.friction = [config.hand_friction, *list(g.friction)[1:]]
             if config.hand_box_capsules and g.type == mujoco.mjtGeom.mjGEOM_BOX:
                 _box_to_capsule(g)
 

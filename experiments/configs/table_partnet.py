@@ -8,6 +8,7 @@ the paper's RaiSim scenes (a second group keeps our table, which the policies tr
 from graspxl_jax.experiment.config import Group, Line, ObjectSet, Row, Table, Training
 
 from ._common import HANDS, OURS, paper
+from .table3_scale import SIZES
 from .table5_hands import HAND_DIFFERS, LABEL
 from .table5_hands import PAPER as HAND_PAPER
 from .table7_objectives import COMBINATIONS
@@ -151,6 +152,29 @@ for hand in HANDS:
         )
     )
 
+for size, (label, numbers) in SIZES.items():
+    ROWS.append(
+        Row(
+            f"pn-shipped-mano-real-mesh-{size}",
+            ObjectSet(
+                f"test-real-mesh-{size}",
+                REAL_MESH_SET.sources,
+                f"the 33 YCB scans of objects/test.txt rescaled so that their smallest "
+                f"bounding-box side is drawn in the paper's {size} range, in place of 503k "
+                f"Objaverse objects",
+                scale=f"objaverse:{size}",
+            ),
+            5,
+            numbers,
+            f"paper Table 3, {label}",
+            "33 rescaled YCB scans instead of 503k Objaverse objects; 5 objectives per object "
+            "(the paper does not say how many); objects our size filter rejects after "
+            "rescaling are skipped (listed in the result); our shipped policy.",
+            shipped=True,
+            hand="mano",
+        )
+    )
+
 THROUGH = Group("PartNet test set, the paper's objectives, hand through the table (paper's)")
 TABLE_ON = Group("PartNet test set, the paper's objectives, hand against the table (ours)")
 REAL = Group(
@@ -192,5 +216,28 @@ TABLES = [
         "(other hands) and Table 7 (objective combinations) PartNet lines; beside the real-mesh "
         "cells its ShapeNet lines. LEAP is not in the paper. Our policies never saw a PartNet "
         "object, nor a hand that passes through the table.",
-    )
+    ),
+    Table(
+        "3-shipped",
+        "Table 3 with the shipped MANO policy: object scale (Objaverse in the paper)",
+        (
+            Group(
+                "Objaverse test set (ours: the rescaled YCB scans of objects/test.txt, "
+                "5 objectives per object)",
+                ("success", "midpoint_cm", "heading_rad", "rotation_rad"),
+            ),
+        ),
+        tuple(
+            Line(label, (f"pn-shipped-mano-real-mesh-{size}",))
+            for size, (label, _) in SIZES.items()
+        )
+        + (
+            Line(
+                "Average",
+                (tuple(f"pn-shipped-mano-real-mesh-{size}" for size in SIZES),),
+                paper=(paper(82.2, 3.32, 0.279, 0.319),),
+            ),
+        ),
+        note="Our Average pools the trials of the three rows.",
+    ),
 ]

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import functools
 import hashlib
 import io
 import os
@@ -60,10 +61,8 @@ from graspxl_jax.errors import GraspXLError, ObjectiveError
 GRASPABLE_PART = "top"
 """The link the paper's objects are grasped by (``bottom`` is the rest of the object)."""
 
-FIELDS = ("target_center", "target_direction", "short_axis", "rand_offset")
-"""The fields of an entry the conversion reads."""
 
-
+@functools.cache
 def _numpy_globals() -> dict:
     """The NumPy names a pickled array refers to (under NumPy 1's and 2's module names)."""
     try:

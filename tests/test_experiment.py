@@ -360,6 +360,7 @@ def test_a_set_with_the_papers_objectives_maps_them_to_its_objects(tmp_path):
     import numpy as np
     import trimesh
 
+    from graspxl_jax.errors import ObjectiveError
     from graspxl_jax.experiment.config import ObjectSet
     from graspxl_jax.experiment.run import paper_specs
 
@@ -388,6 +389,15 @@ def test_a_set_with_the_papers_objectives_maps_them_to_its_objects(tmp_path):
     assert {s.frame for s in specs} == {"source"} and specs[0].heading == (0.0, 0.0, -1.0)
     none = paper_specs(dataclasses.replace(objects, paper_objectives=None), prepared, 2)
     assert none == ((), (), None)
+    # An object that failed to prepare loses its objectives; any other mismatch is an error.
+    dropped = [{"source": prepared[0][0], "status": "failed"}]
+    specs, matched, _ = paper_specs(objects, prepared[1:], 2, dropped)
+    assert matched == [0, 0, None, None]
+    with pytest.raises(ObjectiveError, match="no object"):
+        paper_specs(objects, prepared[1:], 2)
+    renamed = [(s + ".moved", types.SimpleNamespace(name="other")) for s, _ in prepared]
+    with pytest.raises(ObjectiveError):
+        paper_specs(objects, renamed, 2, [{"source": s, "status": "failed"} for s, _ in prepared])
 
 
 def test_a_result_far_from_the_paper_gets_its_failures_broken_down():

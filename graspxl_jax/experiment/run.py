@@ -91,17 +91,23 @@ def prepare_set(
     return [(names[i], found[i]) for i in sorted(found)], dropped
 
 
-def paper_specs(objects: ObjectSet, prepared, per_object: int):
+def paper_specs(objects: ObjectSet, prepared, per_object: int, dropped=()):
     """The paper's objectives of a set with ``paper_objectives`` (the first ``per_object`` of
     each object), matched to its prepared objects: ``(specs, matched, source)`` (``source``:
     the label files and their digests), or ``((), (), None)``.
 
+    Args:
+      objects: the set; prepared: its ``(source, asset)`` pairs; per_object: K.
+      dropped: the records of its objects that failed or were filtered (their objectives are
+        left out).
+
     Raises:
-      ObjectiveError: a label file that does not map (`paper_objectives.convert`), or an
-        object without objectives.
+      ObjectiveError: a label file that does not map (`paper_objectives.convert`), an
+        objective of no object of the set, or a prepared object without objectives.
     """
     if objects.paper_objectives is None:
         return (), (), None
+    from graspxl_jax.errors import ObjectiveError
     from graspxl_jax.evaluate import paper_objectives
     from graspxl_jax.evaluate.objectives import match_objects, parse_entries
 
@@ -113,7 +119,13 @@ def paper_specs(objects: ObjectSet, prepared, per_object: int):
         {name, asset.name, os.path.normpath(os.path.abspath(_absolute(name)))}
         for name, asset in prepared
     ]
-    matched = match_objects(specs, aliases, {e["object"] for e in entries})
+    skipped = {os.path.normpath(os.path.abspath(_absolute(d["source"]))) for d in dropped}
+    matched = match_objects(specs, aliases, skipped)
+    missing = sorted(
+        {name for name, _ in prepared} - {prepared[k][0] for k in matched if k is not None}
+    )
+    if missing:
+        raise ObjectiveError(f"{objects.paper_objectives}: no objectives for {missing[:3]}")
     return specs, matched, converted["source"]
 
 
@@ -274,7 +286,7 @@ def evaluate_row(
         )
         scene_config = dataclasses.replace(scene_config, object_friction=None)
     k = per_object or row.per_object
-    specs, matched, labels = paper_specs(row.objects, objects, k)
+    specs, matched, labels = paper_specs(row.objects, objects, k, dropped)
     result = evaluate(
         choice.spec,
         objects,

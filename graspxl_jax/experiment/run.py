@@ -108,17 +108,14 @@ def paper_specs(objects: ObjectSet, prepared, per_object: int, dropped=()):
     if objects.paper_objectives is None:
         return (), (), None
     from graspxl_jax.errors import ObjectiveError
-    from graspxl_jax.evaluate import paper_objectives
+    from graspxl_jax.evaluate import data, paper_objectives
     from graspxl_jax.evaluate.objectives import match_objects, parse_entries
 
     folder = _absolute(objects.paper_objectives)
     converted = paper_objectives.convert(folder, per_object=per_object)
     entries = converted["objectives"]
     specs = parse_entries(entries, objects.paper_objectives)
-    aliases = [
-        {name, asset.name, os.path.normpath(os.path.abspath(_absolute(name)))}
-        for name, asset in prepared
-    ]
+    aliases = [data.aliases(_absolute(name), asset) | {name} for name, asset in prepared]
     skipped = {os.path.normpath(os.path.abspath(_absolute(d["source"]))) for d in dropped}
     matched = match_objects(specs, aliases, skipped)
     missing = sorted(

@@ -12,14 +12,11 @@
 #   [train options for new runs]   (RESUME_SET: --set overrides a resumed run accepts, e.g.
 #   curriculum.eval_every=4)
 source experiments/device/env.sh || exit 1
+source experiments/device/collect.sh
 names=$1 minutes=$2; shift 2
 # The hard stop: MINUTES (a fraction rounds up) and 60 s for the last checkpoint and the exit.
 limit=$(awk -v m="$minutes" 'BEGIN { s = m * 60; print int(s) + (s > int(s)) + 60 }')
-if [ ! -f /tmp/.jaxcache_carried ] && ls .jaxcache/jaxcache.tar.* > /dev/null 2>&1; then
-  cat .jaxcache/jaxcache.tar.* | tar xvf - -C /tmp | grep -v '/$' > /tmp/jaxcache.carried
-  touch /tmp/.jaxcache_carried
-fi
-touch /tmp/train.start
+collect_begin
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
 runs=() pids=()
 for name in $names; do
@@ -38,22 +35,6 @@ for name in $names; do
     echo "train exit $?" ) >> "$run/train.log" &
   pids+=($!)
 done
-# While training runs, $OUT/train.tar follows the run manifests (each new checkpoint), so a call
-# cut short (device time spent, machine taken back) still brings back the chunks it finished.
-snapshot() { tar cf "$OUT/train.tar.part" "${runs[@]}" 2> /dev/null && mv "$OUT/train.tar.part" "$OUT/train.tar"; }
-( last=; while sleep 10; do
-    now=$(cat "${runs[@]/%//manifest.json}" 2> /dev/null | md5sum)
-    if [ "$now" != "$last" ]; then snapshot && last=$now; fi
-  done ) &
-watcher=$!
+collect_start "${runs[@]}"
 wait "${pids[@]}"
-kill $watcher 2> /dev/null; wait $watcher 2> /dev/null
-tar cf "$OUT/train.tar" "${runs[@]}"
-rm -f "$OUT/train.tar.part"
-# The cache to carry back: what training compiled (newer than the start) or what was carried in,
-# not the benchmarks' entries of the same call.
-( cd /tmp && { find jaxcache -type f -newer /tmp/train.start; cat /tmp/jaxcache.carried 2>/dev/null; } \
-    | sort -u | tar cf - -T - ) | split -b 15000000 -d - /tmp/jaxcache.tar.
-if [ "$(ls /tmp/jaxcache.tar.* | wc -l)" -le 4 ]; then cp /tmp/jaxcache.tar.* "$OUT/"; fi
-ls -la "$OUT"
-for run in "${runs[@]}"; do echo "== $run"; grep -v "^Failed to import" "$run/train.log" | tail -8; done
+collect_end

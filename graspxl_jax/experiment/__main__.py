@@ -43,6 +43,7 @@ class ExperimentOptions(PrepareOptions, BackendOptions, ProgressOption):
     )
     shipped: bool = option(False, group="who", help="evaluate graspxl_jax/policies/<hand>")
     partial: bool = option(False, help="evaluate an incomplete run anyway")
+    train_only: bool = option(False, help="train or resume the rows' runs; evaluate nothing")
     root: str = option(str(DEFAULT_ROOT), help="holds runs/ and results/")
     configs: str = option(str(DEFAULT_CONFIGS), help="the row configs folder")
     out: str | None = option(None, help="table: write here instead of stdout")
@@ -104,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
                 policy=args.policy,
                 shipped=args.shipped,
                 partial=args.partial,
+                train_only=args.train_only,
                 cache_dir=args.object_cache,
                 jobs=args.jobs,
                 data_root=args.data_root,

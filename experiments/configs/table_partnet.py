@@ -65,6 +65,7 @@ ABLATION_OVERRIDES = (
     f"total_steps={ABLATION_STEPS}",
     "ppo.num_envs=4096",
     "curriculum.chunk_steps=2000000",
+    "curriculum.eval_every=4",
     *THROUGH_TABLE,
 )
 """Table 6's four runs, trained alike: the paper's protocol at 8 M steps in 2 M-step chunks

@@ -12,6 +12,11 @@ source experiments/device/collect.sh
 rows=$1 minutes=$2
 limit=$(awk -v m="$minutes" 'BEGIN { s = m * 60; print int(s) + (s > int(s)) + 60 }')
 collect_begin
+# The carried data where the rows' sets name it (../shared beside the repository).
+for d in .assets/shared/*/*; do
+  mkdir -p "../shared/${d#.assets/shared/}" && rmdir "../shared/${d#.assets/shared/}" \
+    && ln -sfn "$PWD/$d" "../shared/${d#.assets/shared/}"
+done
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
 runs=() pids=()
 for row in $rows; do
@@ -22,8 +27,7 @@ for row in $rows; do
   find "$run" -mindepth 1 -type d -empty -delete
   ( echo "== $(date -u +%FT%TZ) $(nvidia-smi --query-gpu=name --format=csv,noheader)"
     timeout "$limit" python3 -m graspxl_jax.experiment "$row" --train-only \
-      --max-minutes "$minutes" --no-progress --data-root .assets/shared \
-      --object-cache .assets/objcache 2>&1
+      --max-minutes "$minutes" --no-progress --object-cache .assets/objcache 2>&1
     echo "experiment exit $?" ) >> "$run/train.log" &
   pids+=($!)
 done

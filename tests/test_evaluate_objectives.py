@@ -162,6 +162,17 @@ def test_data_root_moves_shared_sources_only(tmp_path):
     assert data.resolve_sources([str(listed)])[1] == str(shared)
 
 
+def test_data_root_lists_a_shared_folder_where_the_data_is(tmp_path):
+    # A folder named under ../shared is listed under the data root, where it exists.
+    moved = tmp_path / "data" / "objects" / "absent_here"
+    for name in ("a", "b"):
+        (moved / name).mkdir(parents=True)
+        (moved / name / f"{name}.obj").write_text("v 0 0 0\n")
+    folder = data.DEFAULT_DATA_ROOT / "objects" / "absent_here"
+    out = data.resolve_sources([str(folder)], tmp_path / "data")
+    assert out == [str(moved / "a" / "a.obj"), str(moved / "b" / "b.obj")]
+
+
 def _list(name: str) -> list[str]:
     lines = (ROOT / "objects" / name).read_text().splitlines()
     return [ln.split("#")[0].strip() for ln in lines if ln.split("#")[0].strip()]

@@ -20,24 +20,29 @@ DEFAULT_DATA_ROOT = REPO_ROOT.parent / "shared"
 """Where the relative paths of the ``objects/`` lists point (``../shared`` from the repo)."""
 
 
+def reroot(src: str, old: str | pathlib.Path, new: str | pathlib.Path) -> str:
+    """``src`` moved from under the folder ``old`` to under ``new`` (other sources kept)."""
+    if src.startswith(PROCEDURAL_PREFIX):
+        return src
+    old = os.path.normpath(os.path.abspath(old))
+    path = os.path.normpath(os.path.abspath(src))
+    if path.startswith(old + os.sep):
+        return str(pathlib.Path(new) / os.path.relpath(path, old))
+    return src
+
+
 def resolve_sources(srcs: Sequence[str], data_root: str | pathlib.Path | None = None) -> list[str]:
-    """`expand_sources`, then sources under `DEFAULT_DATA_ROOT` moved under ``data_root``.
+    """`expand_sources` with sources under `DEFAULT_DATA_ROOT` moved under ``data_root``: the
+    given ones before expanding (a folder is listed where it is) and a list file's entries.
 
     Args:
       srcs: list files, folders, mesh/URDF paths or procedural names.
       data_root: where the shared data lives, if not at `DEFAULT_DATA_ROOT`; None keeps paths.
     """
-    out = expand_sources(list(srcs))
     if data_root is None:
-        return out
-    default = os.path.normpath(os.path.abspath(DEFAULT_DATA_ROOT))
-    moved = []
-    for src in out:
-        path = os.path.normpath(os.path.abspath(src))
-        if not src.startswith(PROCEDURAL_PREFIX) and path.startswith(default + os.sep):
-            src = str(pathlib.Path(data_root) / os.path.relpath(path, default))
-        moved.append(src)
-    return moved
+        return expand_sources(list(srcs))
+    moved = [reroot(s, DEFAULT_DATA_ROOT, data_root) for s in srcs]
+    return [reroot(s, DEFAULT_DATA_ROOT, data_root) for s in expand_sources(moved)]
 
 
 def aliases(source: str, asset: ObjectAsset) -> set[str]:

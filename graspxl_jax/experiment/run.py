@@ -45,11 +45,15 @@ def _canonical(path: str) -> str:
     return full
 
 
-def expand_set(objects: ObjectSet) -> list[str]:
-    """The set's sources, expanded (list files read) and in their recorded form."""
-    from graspxl_jax.objects import expand_sources
+def expand_set(objects: ObjectSet, data_root=None) -> list[str]:
+    """The set's sources, expanded (list files read, folders listed where ``data_root`` puts
+    the shared data) and in their recorded form (under ``../shared`` wherever the data is)."""
+    from graspxl_jax.evaluate import data
 
-    return [_canonical(s) for s in expand_sources([_absolute(s) for s in objects.sources])]
+    paths = data.resolve_sources([_absolute(s) for s in objects.sources], data_root)
+    if data_root is not None:
+        paths = [data.reroot(p, data_root, data.DEFAULT_DATA_ROOT) for p in paths]
+    return [_canonical(p) for p in paths]
 
 
 def prepare_set(
@@ -70,7 +74,7 @@ def prepare_set(
     from graspxl_jax.evaluate import data
     from graspxl_jax.objects import ObjectConfig
 
-    names = expand_set(objects)
+    names = expand_set(objects, data_root)
     paths = data.resolve_sources([_absolute(n) for n in names], data_root)
     config = ObjectConfig(
         scale=objects.scale, apply_filter=objects.filter, mass_rule=objects.mass_rule

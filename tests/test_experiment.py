@@ -28,7 +28,7 @@ from graspxl_jax.train.config import plan_chunks
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "objects"
 CATALOGUE = load_catalogue()
-ABLATIONS_PN = ("ours", "no-guidance", "no-distance", "no-curriculum")
+ABLATIONS_PN = ("ours", "ours-seed1", "no-guidance", "no-distance", "no-curriculum")
 
 
 def test_every_config_loads_and_its_overrides_apply():
@@ -55,9 +55,9 @@ def test_every_config_loads_and_its_overrides_apply():
         assert row.name in describe(row)
         if row.paper is not None:
             assert row.source.startswith("paper")
-    # Rows that differ only in evaluation share one run: 13 trainings for the policy rows (the
+    # Rows that differ only in evaluation share one run: 14 trainings for the policy rows (the
     # shipped policies' rows train nothing).
-    assert len(trainings) == 13
+    assert len(trainings) == 14
     assert len(CATALOGUE.sharing(rows["t2-ours-mesh"].training)) == 12
     assert rows["t7-direction-mesh"].given == ("heading",)
     assert rows["friction-random"].friction_spread == pytest.approx(0.3)
@@ -98,6 +98,7 @@ def test_every_config_loads_and_its_overrides_apply():
     assert t6["no-guidance"].env.guidance.wrist is False and t6["ours"].env.guidance.wrist
     assert t6["no-distance"].env.observation.distance_features is False
     assert {c.phase for c in plan_chunks(t6["no-curriculum"])} == {"free"}
+    assert t6["ours-seed1"].seed == 1 and t6["ours"].seed == 0
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"no object data beside the repo ({SHARED})")

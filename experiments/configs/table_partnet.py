@@ -79,6 +79,14 @@ ABLATION_TRAININGS = {
         ABLATION_OVERRIDES,
         "the paper's protocol at 8 M steps, 4096 worlds: Table 6's reference (Ours)",
     ),
+    "ours-seed1": Training(
+        "paper-mano-8m-seed1",
+        "mano",
+        MIXED_TRAIN_SET,
+        (*ABLATION_OVERRIDES, "seed=1"),
+        "paper-mano-8m with another seed, trained on the CPU (native MuJoCo): how far two runs "
+        "of one recipe differ at this budget",
+    ),
     **{
         key: Training(
             f"paper-mano-8m-{key}",
@@ -166,9 +174,14 @@ for scene, (overrides, scene_differs) in SCENES.items():
                 eval_overrides=overrides,
             )
         )
-ABLATION_PAPER = {"ours": OURS["procedural"]} | {k: v[2] for k, v in ABLATIONS.items()}
+ABLATION_PAPER = {"ours": OURS["procedural"], "ours-seed1": OURS["procedural"]} | {
+    k: v[2] for k, v in ABLATIONS.items()
+}
+ABLATION_LABEL = {"ours": "Ours", "ours-seed1": "Ours, seed 1"} | {
+    k: v[0] for k, v in ABLATIONS.items()
+}
 for key, run in ABLATION_TRAININGS.items():
-    label = "Ours" if key == "ours" else ABLATIONS[key][0]
+    label = ABLATION_LABEL[key]
     ROWS.append(
         Row(
             f"pn-t6-{key}-partnet",
@@ -178,7 +191,13 @@ for key, run in ABLATION_TRAININGS.items():
             f"paper Table 6, {label}, PartNet",
             f"the paper's objects, objectives and protocol; trained on its 58 training objects, "
             f"8 M steps (the paper: ~440 M), 4096 worlds; {SCENES['partnet'][1]}"
-            + ("" if key == "ours" else f"; the ablation is its training's: {ABLATIONS[key][4]}")
+            + (
+                f"; the ablation is its training's: {ABLATIONS[key][4]}"
+                if key in ABLATIONS
+                else "; seed 1, trained on the CPU"
+                if key == "ours-seed1"
+                else ""
+            )
             + ".",
             training=run,
             eval_overrides=THROUGH_TABLE,
@@ -272,12 +291,15 @@ TABLES = [
         "Table 6 on the PartNet test set: ablations of the paper's protocol (MANO, 8 M steps)",
         (THROUGH,),
         tuple(
-            Line("Ours" if key == "ours" else ABLATIONS[key][0], (f"pn-t6-{key}-partnet",))
-            for key in (*ABLATIONS, "ours")
+            Line(ABLATION_LABEL[key], (f"pn-t6-{key}-partnet",))
+            for key in (*ABLATIONS, "ours", "ours-seed1")
         ),
         note="Four runs trained alike (the paper's 58 training objects, its curriculum, the hand "
-        "through the table, 8 M steps, 4096 worlds), each without one component; evaluated on "
-        "the paper's PartNet objectives. The paper's runs trained ~440 M steps.",
+        "through the table, 8 M steps, 4096 worlds, seed 0, side by side on one H100 with MJX), "
+        "each but Ours without one component; evaluated natively on the paper's PartNet "
+        "objectives. Ours, seed 1 is Ours again with another seed, trained on the CPU: the "
+        "spread between two runs of one recipe at this budget. The paper's runs trained "
+        "~440 M steps.",
     ),
     Table(
         "3-shipped",

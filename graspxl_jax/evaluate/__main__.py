@@ -196,6 +196,7 @@ def run(args) -> dict:
         attempts=args.attempts,
         **({"retry_std_scale": control.RETRY_STD_SCALE} if args.attempts > 1 else {}),
     )
+    dropped = dropped + result.pop("unbuildable")
     result = dict(protocol=protocol, machine=machine_record(), skipped_objects=dropped, **result)
     print(metrics.format_table(result, "all"))
     print(metrics.format_table(result, "successful"))

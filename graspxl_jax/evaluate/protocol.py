@@ -45,7 +45,7 @@ from graspxl_jax.evaluate.objectives import (
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, ObjectConfig, prepare_contained
 from graspxl_jax.physics import resolve_backend
-from graspxl_jax.scene.build import SceneConfig
+from graspxl_jax.scene.build import SceneConfig, build_scene, scene_errors
 
 MAX_CHUNK = 30
 """Most control steps per jitted call (the progress bar moves once per call)."""
@@ -337,6 +337,32 @@ def claim_batches(resume_dir, kept: Sequence[KeptBatch | None], policy: str) -> 
     return adopt
 
 
+def _drop_unbuildable(hand: HandSpec, objects, matched, scene_config: SceneConfig | None):
+    """``(objects, matched, unbuildable)``: the objects whose scene builds, the file
+    objectives' indices into them (None for a dropped object's), and a record per dropped one
+    (``source``, ``status`` "scene", ``reason``), each also said on stderr.
+
+    Raises:
+      MeshError: no object's scene builds.
+    """
+    config = fitted_scene_config(scene_config or SceneConfig(), [a for _, a in objects])
+    errors = scene_errors(build_scene(hand, hand.build(), config), [a for _, a in objects])
+    if not errors:
+        return objects, matched, []
+    unbuildable = [dict(source=objects[i][0], status="scene", reason=errors[i]) for i in errors]
+    for d in unbuildable:
+        _stderr(f"skipped {d['source']}: its scene fails ({d['reason']})")
+    keep = [i for i in range(len(objects)) if i not in errors]
+    if not keep:
+        raise MeshError(f"no object's scene builds: {unbuildable[0]['reason']}")
+    new = {old: j for j, old in enumerate(keep)}
+    return (
+        [objects[i] for i in keep],
+        [None if k is None else new.get(k) for k in matched],
+        unbuildable,
+    )
+
+
 def evaluate(
     hand: HandSpec,
     objects: Sequence[tuple[str, ObjectAsset]],
@@ -406,13 +432,16 @@ def evaluate(
       ``overall`` and ``objects`` (`metrics.summarize`), ``objectives`` (file entries, feed
       back with ``--objectives``), ``trials`` (per-trial final metrics), ``n_batches``,
       ``resumed_batches`` (taken from ``resume_dir``), ``scene`` (the scene settings),
-      ``backend`` and ``seconds`` (this call's). With ``attempts`` > 1, each trial's
-      ``attempt`` (0-based: the one its record is from) and ``attempts``: ``max``,
-      ``episodes`` (all attempts' rollouts) and ``succeeded_at`` (successes per attempt).
+      ``backend``, ``seconds`` (this call's) and ``unbuildable`` (the objects left out
+      because their scene fails: `scene_errors`; the rest are evaluated). With ``attempts``
+      > 1, each trial's ``attempt`` (0-based: the one its record is from) and ``attempts``:
+      ``max``, ``episodes`` (all attempts' rollouts) and ``succeeded_at`` (successes per
+      attempt).
 
     Raises:
-      MeshError: no objects; ObjectiveError: see `build_objectives`; GraspXLError:
-        ``resume_dir`` holds another policy's batches of this evaluation.
+      MeshError: no objects, or none whose scene builds; ObjectiveError: see
+        `build_objectives`; GraspXLError: ``resume_dir`` holds another policy's batches of
+        this evaluation.
     """
     if not objects:
         raise MeshError("no usable objects to evaluate")
@@ -422,6 +451,7 @@ def evaluate(
     if unknown or "heading" not in given:
         raise ObjectiveError(f"given must hold 'heading' and only {COMPONENTS}, got {given}")
     backend = resolve_backend(backend)
+    objects, matched, unbuildable = _drop_unbuildable(hand, objects, matched, scene_config)
     trials = plan_trials(len(objects), per_object, specs, matched)
     if not trials:
         raise ObjectiveError("no trials: give --per-object >= 1 or objectives for the objects")
@@ -564,6 +594,7 @@ def evaluate(
         )
     return dict(
         **summary,
+        unbuildable=unbuildable,
         objectives=entries,
         trials=per_trial,
         n_batches=len(batches),

@@ -331,6 +331,7 @@ def evaluate_row(
         # The paper's objectives are its data (CC BY-NC): the result names their files and
         # digests instead of holding them.
         result["objectives"] = dict(paper_objectives=labels)
+    dropped = dropped + result.pop("unbuildable")
     return dict(protocol=protocol, skipped_objects=dropped, **result)
 
 

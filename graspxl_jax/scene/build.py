@@ -21,6 +21,7 @@ function MJX runs, but it never comes near the hand or the table.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import jax
 import mujoco
@@ -379,6 +380,24 @@ def compile_object_model(
     except ValueError as e:
         name = asset.name if asset else "placeholder"
         raise SceneError(f"MuJoCo cannot compile the scene with object {name!r}: {e}") from e
+
+
+def scene_errors(scene: Scene, assets: Sequence[ObjectAsset]) -> dict[int, str]:
+    """The assets whose scene fails, by index, with the reason: each compiled alone in the
+    slot of ``scene`` (one MuJoCo compile each), so that one object MuJoCo or the slot check
+    refuses can be left out of a batch instead of failing it.
+
+    Args:
+      scene: any scene of the hand and settings (e.g. the placeholder's).
+      assets: K objects.
+    """
+    errors = {}
+    for i, asset in enumerate(assets):
+        try:
+            compile_object_model(scene, scene.config, asset)
+        except SceneError as e:
+            errors[i] = str(e)
+    return errors
 
 
 def _compile(

@@ -232,7 +232,9 @@ def _note(row: Row, result: dict | None) -> str:
     return f"- `{row.name}` ({run}): {status}. Differs: {row.differs}{training}{why}"
 
 
-def _trainings(catalogue: Catalogue, results: dict[str, dict]) -> list[str]:
+def _trainings(
+    catalogue: Catalogue, results: dict[str, dict], runs_dir: pathlib.Path
+) -> list[str]:
     out = ["## Trainings", ""]
     for name, t in catalogue.trainings().items():
         overrides = " ".join(f"`{o}`" for o in t.overrides) or "no overrides"
@@ -242,7 +244,13 @@ def _trainings(catalogue: Catalogue, results: dict[str, dict]) -> list[str]:
             sessions = found if len(found) > len(sessions) else sessions
         out.append(
             f"- `{name}` (hand {t.hand}; {overrides}; run `experiments/runs/{name}`): {t.note}; "
-            f"on {t.objects.note}; {_minutes(sessions)}. Used by "
+            f"on {t.objects.note}; {_minutes(sessions)}"
+            + (
+                f" (curves: [curves.png](../experiments/runs/{name}/curves.png))"
+                if (runs_dir / name / "curves.png").is_file()
+                else ""
+            )
+            + ". Used by "
             + ", ".join(f"`{r}`" for r in catalogue.sharing(t))
             + "."
         )
@@ -250,7 +258,8 @@ def _trainings(catalogue: Catalogue, results: dict[str, dict]) -> list[str]:
 
 
 def render(catalogue: Catalogue, results_dir: str | pathlib.Path) -> str:
-    """The whole of ``docs/results.md`` from the catalogue and the result JSONs there."""
+    """The whole of ``docs/results.md`` from the catalogue and the result JSONs there (and
+    each training's ``curves.png`` where its run folder beside them has one)."""
     from graspxl_jax.experiment.run import load_results
 
     results = load_results(results_dir)
@@ -272,5 +281,5 @@ def render(catalogue: Catalogue, results_dir: str | pathlib.Path) -> str:
             out.append("- The other experiments of this table are described above.")
         described.update(new)
         out.append("")
-    out += _trainings(catalogue, results)
+    out += _trainings(catalogue, results, pathlib.Path(results_dir).parent / "runs")
     return "\n".join(out).rstrip() + "\n"

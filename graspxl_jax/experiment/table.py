@@ -232,9 +232,7 @@ def _note(row: Row, result: dict | None) -> str:
     return f"- `{row.name}` ({run}): {status}. Differs: {row.differs}{training}{why}"
 
 
-def _trainings(
-    catalogue: Catalogue, results: dict[str, dict], runs_dir: pathlib.Path
-) -> list[str]:
+def _trainings(catalogue: Catalogue, results: dict[str, dict], runs_dir: pathlib.Path) -> list[str]:
     out = ["## Trainings", ""]
     for name, t in catalogue.trainings().items():
         overrides = " ".join(f"`{o}`" for o in t.overrides) or "no overrides"

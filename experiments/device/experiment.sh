@@ -14,8 +14,8 @@ limit=$(awk -v m="$minutes" 'BEGIN { s = m * 60; print int(s) + (s > int(s)) + 6
 collect_begin
 # The carried data where the rows' sets name it (../shared beside the repository).
 for d in .assets/shared/*/*; do
-  mkdir -p "../shared/${d#.assets/shared/}" && rmdir "../shared/${d#.assets/shared/}" \
-    && ln -sfn "$PWD/$d" "../shared/${d#.assets/shared/}"
+  link=../shared/${d#.assets/shared/}
+  mkdir -p "$(dirname "$link")" && ln -sfn "$PWD/$d" "$link"
 done
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
 runs=() pids=()

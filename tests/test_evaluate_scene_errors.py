@@ -14,10 +14,11 @@ import pytest
 from helpers import box_asset
 
 from graspxl_jax import control
+from graspxl_jax.env.worlds import world_scene
 from graspxl_jax.errors import MeshError
 from graspxl_jax.evaluate import metrics, protocol
 from graspxl_jax.evaluate.objectives import ObjectiveSpec
-from graspxl_jax.scene.build import SceneConfig, build_scene, scene_errors
+from graspxl_jax.scene.build import SceneConfig, scene_errors
 
 pytestmark = pytest.mark.xdist_group("evaluate")
 
@@ -58,7 +59,7 @@ def _evaluate(monkeypatch, objects, **kw):
 def test_scene_errors_name_each_refused_object():
     hand = control.build("guidance", HAND).spec
     objects = _objects()
-    scene = build_scene(hand, hand.build(), SceneConfig(n_pieces=1))
+    scene = world_scene(hand, SceneConfig(n_pieces=1))
     errors = scene_errors(scene, [a for _, a in objects])
     assert sorted(errors) == [0, 2]
     assert "must be positive" in errors[0]

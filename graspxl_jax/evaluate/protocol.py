@@ -31,7 +31,7 @@ from graspxl_jax import atomic
 from graspxl_jax.control import Controller
 from graspxl_jax.env import WorldBatch, build_worlds, episode_steps, make_objective
 from graspxl_jax.env.objectives import Objective, world_points
-from graspxl_jax.env.worlds import fitted_scene_config
+from graspxl_jax.env.worlds import fitted_scene_config, world_scene
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.evaluate.objectives import (
@@ -45,7 +45,7 @@ from graspxl_jax.evaluate.objectives import (
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, ObjectConfig, prepare_contained
 from graspxl_jax.physics import resolve_backend
-from graspxl_jax.scene.build import SceneConfig, build_scene, scene_errors
+from graspxl_jax.scene.build import SceneConfig, scene_errors
 
 MAX_CHUNK = 30
 """Most control steps per jitted call (the progress bar moves once per call)."""
@@ -346,7 +346,7 @@ def _drop_unbuildable(hand: HandSpec, objects, matched, scene_config: SceneConfi
       MeshError: no object's scene builds.
     """
     config = fitted_scene_config(scene_config or SceneConfig(), [a for _, a in objects])
-    errors = scene_errors(build_scene(hand, hand.build(), config), [a for _, a in objects])
+    errors = scene_errors(world_scene(hand, config), [a for _, a in objects])
     if not errors:
         return objects, matched, []
     unbuildable = [dict(source=objects[i][0], status="scene", reason=errors[i]) for i in errors]

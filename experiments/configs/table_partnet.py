@@ -174,31 +174,25 @@ for scene, (overrides, scene_differs) in SCENES.items():
                 eval_overrides=overrides,
             )
         )
-ABLATION_PAPER = {"ours": OURS["procedural"], "ours-seed1": OURS["procedural"]} | {
-    k: v[2] for k, v in ABLATIONS.items()
-}
-ABLATION_LABEL = {"ours": "Ours", "ours-seed1": "Ours, seed 1"} | {
-    k: v[0] for k, v in ABLATIONS.items()
+ABLATION_LINES = {  # key: (label, paper PartNet, what differs besides the shared protocol)
+    "ours": ("Ours", OURS["procedural"], ""),
+    "ours-seed1": ("Ours, seed 1", OURS["procedural"], "; seed 1, trained on the CPU"),
+    **{
+        key: (label, partnet, f"; the ablation is its training's: {note}")
+        for key, (label, _, partnet, _, note) in ABLATIONS.items()
+    },
 }
 for key, run in ABLATION_TRAININGS.items():
-    label = ABLATION_LABEL[key]
+    label, partnet, differs = ABLATION_LINES[key]
     ROWS.append(
         Row(
             f"pn-t6-{key}-partnet",
             PARTNET_SET,
             PER_OBJECT,
-            ABLATION_PAPER[key],
+            partnet,
             f"paper Table 6, {label}, PartNet",
             f"the paper's objects, objectives and protocol; trained on its 58 training objects, "
-            f"8 M steps (the paper: ~440 M), 4096 worlds; {SCENES['partnet'][1]}"
-            + (
-                f"; the ablation is its training's: {ABLATIONS[key][4]}"
-                if key in ABLATIONS
-                else "; seed 1, trained on the CPU"
-                if key == "ours-seed1"
-                else ""
-            )
-            + ".",
+            f"8 M steps (the paper: ~440 M), 4096 worlds; {SCENES['partnet'][1]}{differs}.",
             training=run,
             eval_overrides=THROUGH_TABLE,
         )
@@ -291,7 +285,7 @@ TABLES = [
         "Table 6 on the PartNet test set: ablations of the paper's protocol (MANO, 8 M steps)",
         (THROUGH,),
         tuple(
-            Line(ABLATION_LABEL[key], (f"pn-t6-{key}-partnet",))
+            Line(ABLATION_LINES[key][0], (f"pn-t6-{key}-partnet",))
             for key in (*ABLATIONS, "ours", "ours-seed1")
         ),
         note="Four runs trained alike (the paper's 58 training objects, its curriculum, the hand "

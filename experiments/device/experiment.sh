@@ -20,7 +20,9 @@ done
 export XLA_PYTHON_CLIENT_PREALLOCATE=false  # several runs share the card
 runs=() pids=()
 for row in $rows; do
-  run=$(python3 -m graspxl_jax.experiment "$row" --dry-run | sed -n 's/.*, run \([^ ]*\) .*/\1/p')
+  run=$(python3 -c "import sys; from graspxl_jax.experiment import load_catalogue
+t = load_catalogue().row(sys.argv[1]).training
+print(f'experiments/runs/{t.run_name()}' if t else '')" "$row") || exit 2
   [ -n "$run" ] || { echo "row $row trains no run"; exit 2; }
   runs+=("$run")
   mkdir -p "$run"

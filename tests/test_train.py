@@ -428,3 +428,40 @@ def test_compile_clock_counts_compiles_while_open():
     assert counted > 0
     jax.jit(lambda v: jnp.cumprod(v) - 1.0)(x).block_until_ready()  # closed: not counted
     assert clock.seconds == counted
+
+
+def test_an_object_whose_scene_fails_is_left_out_of_the_run(tmp_path, monkeypatch, capsys):
+    import dataclasses
+
+    from graspxl_jax.train import run as train_run
+
+    cfg = _small(train_config("mano"), total=128, chunk=64)
+    good = box_asset("good")
+    # MuJoCo refuses a body whose principal moments break the triangle inequality.
+    lopsided = dataclasses.replace(box_asset("lopsided"), inertia=np.array([1e-5, 1e-5, 1e-3]))
+    built = []
+
+    class Built(Exception):
+        pass
+
+    def build_worlds(hand, assets, *args, **kwargs):
+        built.extend(a.name for a in assets)
+        raise Built
+
+    monkeypatch.setattr(train_run, "build_worlds", build_worlds)
+    objects = [("lopsided.obj", lopsided), ("good.obj", good)]
+    with pytest.raises(Built):
+        train(cfg, objects, tmp_path / "run", progress=False)
+    assert built == ["good"]  # the chunk's worlds hold the buildable object alone
+    manifest = json.loads((tmp_path / "run" / ckpt.RUN_MANIFEST).read_text())
+    assert [o["source"] for o in manifest["identity"]["objects"]] == ["good.obj"]
+    (refused,) = manifest["refused_objects"]
+    assert refused["source"] == "lopsided.obj" and refused["status"] == "scene"
+    assert "MuJoCo cannot compile the scene with object 'lopsided'" in refused["reason"]
+    assert "skipped lopsided.obj: its scene fails" in capsys.readouterr().err
+    # The same objects resume the same run: its identity lists the kept ones.
+    with pytest.raises(Built):
+        train(cfg, objects, tmp_path / "run", resume=True, progress=False)
+    with pytest.raises(GraspXLError, match="no training object's scene builds"):
+        train(cfg, objects[:1], tmp_path / "none", progress=False)
+    assert not (tmp_path / "none").exists()

@@ -26,7 +26,7 @@ from graspxl_jax.hands.spec import HandSpec
 from graspxl_jax.objects.asset import ObjectAsset
 from graspxl_jax.physics import make_physics
 from graspxl_jax.scene.batch import build_object_batch
-from graspxl_jax.scene.build import Scene, SceneConfig, build_scene
+from graspxl_jax.scene.build import Scene, SceneConfig, build_scene, scene_errors
 
 DEFAULT_BACKEND = "auto"
 """The physics every builder call uses unless told: mjx where JAX sees a GPU, else native."""
@@ -60,6 +60,17 @@ def fitted_scene_config(config: SceneConfig, assets: Sequence[ObjectAsset]) -> S
     """``config`` with as many piece slots as the largest of ``assets`` needs (the smallest
     scene that holds them all)."""
     return dataclasses.replace(config, n_pieces=max(a.n_pieces for a in assets))
+
+
+def refused_objects(
+    hand: HandSpec, config: SceneConfig, assets: Sequence[ObjectAsset], progress: bool = False
+) -> dict[int, str]:
+    """The assets whose scene MuJoCo (or the slot check) refuses, by index, with the reason:
+    each compiled alone in the slot of the hand's scene fitted to all of them (5-60 ms an
+    object: MANO's the least, LEAP's meshes the most), so that a caller can leave them out
+    instead of failing a whole batch or run on one (``progress``: a bar)."""
+    scene = world_scene(hand, fitted_scene_config(config, assets))
+    return scene_errors(scene, assets, progress)
 
 
 def build_worlds(

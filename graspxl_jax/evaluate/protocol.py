@@ -31,7 +31,7 @@ from graspxl_jax import atomic
 from graspxl_jax.control import Controller
 from graspxl_jax.env import WorldBatch, build_worlds, episode_steps, make_objective
 from graspxl_jax.env.objectives import Objective, world_points
-from graspxl_jax.env.worlds import fitted_scene_config, world_scene
+from graspxl_jax.env.worlds import fitted_scene_config, refused_objects
 from graspxl_jax.errors import GraspXLError, MeshError, ObjectiveError
 from graspxl_jax.evaluate import metrics
 from graspxl_jax.evaluate.objectives import (
@@ -45,7 +45,7 @@ from graspxl_jax.evaluate.objectives import (
 from graspxl_jax.hands import HandSpec, hand_id
 from graspxl_jax.objects import ObjectAsset, ObjectConfig, prepare_contained
 from graspxl_jax.physics import resolve_backend
-from graspxl_jax.scene.build import SceneConfig, scene_errors
+from graspxl_jax.scene.build import SceneConfig
 
 MAX_CHUNK = 30
 """Most control steps per jitted call (the progress bar moves once per call)."""
@@ -345,8 +345,7 @@ def _drop_unbuildable(hand: HandSpec, objects, matched, scene_config: SceneConfi
     Raises:
       MeshError: no object's scene builds.
     """
-    config = fitted_scene_config(scene_config or SceneConfig(), [a for _, a in objects])
-    errors = scene_errors(world_scene(hand, config), [a for _, a in objects])
+    errors = refused_objects(hand, scene_config or SceneConfig(), [a for _, a in objects])
     if not errors:
         return objects, matched, []
     unbuildable = [dict(source=objects[i][0], status="scene", reason=errors[i]) for i in errors]
@@ -433,7 +432,7 @@ def evaluate(
       back with ``--objectives``), ``trials`` (per-trial final metrics), ``n_batches``,
       ``resumed_batches`` (taken from ``resume_dir``), ``scene`` (the scene settings),
       ``backend``, ``seconds`` (this call's) and ``unbuildable`` (the objects left out
-      because their scene fails: `scene_errors`; the rest are evaluated). With ``attempts``
+      because their scene fails: `refused_objects`; the rest are evaluated). With ``attempts``
       > 1, each trial's ``attempt`` (0-based: the one its record is from) and ``attempts``:
       ``max``, ``episodes`` (all attempts' rollouts) and ``succeeded_at`` (successes per
       attempt).

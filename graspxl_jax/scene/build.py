@@ -27,6 +27,7 @@ import jax
 import mujoco
 import numpy as np
 from mujoco import mjx
+from tqdm import tqdm
 
 from graspxl_jax.errors import SceneError
 from graspxl_jax.hands.spec import WRIST_BODY, WRIST_JOINTS, HandSpec, mount_on_wrist
@@ -382,7 +383,9 @@ def compile_object_model(
         raise SceneError(f"MuJoCo cannot compile the scene with object {name!r}: {e}") from e
 
 
-def scene_errors(scene: Scene, assets: Sequence[ObjectAsset]) -> dict[int, str]:
+def scene_errors(
+    scene: Scene, assets: Sequence[ObjectAsset], progress: bool = False
+) -> dict[int, str]:
     """The assets whose scene fails, by index, with the reason: each compiled alone in the
     slot of ``scene`` (one MuJoCo compile each), so that one object MuJoCo or the slot check
     refuses can be left out of a batch instead of failing it.
@@ -390,9 +393,11 @@ def scene_errors(scene: Scene, assets: Sequence[ObjectAsset]) -> dict[int, str]:
     Args:
       scene: any scene of the hand and settings (e.g. the placeholder's).
       assets: K objects.
+      progress: a progress bar (worth it from a few hundred objects).
     """
     errors = {}
-    for i, asset in enumerate(assets):
+    bar = tqdm(assets, desc="scene check", unit="obj", disable=not progress, leave=False)
+    for i, asset in enumerate(bar):
         try:
             compile_object_model(scene, scene.config, asset)
         except SceneError as e:

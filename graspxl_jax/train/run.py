@@ -24,7 +24,7 @@ from brax.training.agents.ppo import train as ppo
 from graspxl_jax.config import env_config, read_config, scene_config
 from graspxl_jax.env import build_worlds
 from graspxl_jax.env.plan_env import training_env
-from graspxl_jax.env.worlds import fitted_scene_config, world_scene
+from graspxl_jax.env.worlds import fitted_scene_config, refused_objects, world_scene
 from graspxl_jax.errors import CheckpointError, GraspXLError
 from graspxl_jax.hands import HandSpec, hand_id, resolve_hand
 from graspxl_jax.objects import ObjectAsset, ObjectConfig, expand_sources, run_prepare, source_terms
@@ -86,6 +86,27 @@ def load_objects(
     if not out:
         raise GraspXLError(f"no usable objects in {list(sources)}")
     return out
+
+
+def buildable_objects(
+    spec: HandSpec, cfg, objects: Sequence[tuple[str, ObjectAsset]], progress: bool = False
+) -> tuple[list[tuple[str, ObjectAsset]], list[dict]]:
+    """``(kept, refused)``: the objects whose scene MuJoCo builds with the run config's scene
+    settings (`graspxl_jax.env.worlds.refused_objects`), and a record per one it refuses
+    (``source``, ``status`` "scene", ``reason``), each also said on stderr. Checked before the
+    run's identity, which lists the kept ones: the same objects resume the same run.
+
+    Raises:
+      GraspXLError: no object's scene builds.
+    """
+    errors = refused_objects(spec, scene_config(cfg), [a for _, a in objects], progress)
+    refused = [dict(source=objects[i][0], status="scene", reason=r) for i, r in errors.items()]
+    for d in refused:
+        print(f"skipped {d['source']}: its scene fails ({d['reason']})", file=sys.stderr)
+    kept = [o for i, o in enumerate(objects) if i not in errors]
+    if not kept:
+        raise GraspXLError(f"no training object's scene builds: {refused[0]['reason']}")
+    return kept, refused
 
 
 def source_of_objects(names: Sequence[str], scales: Sequence[float]) -> list[str]:
@@ -313,7 +334,8 @@ def train(
 
     Args:
       cfg: the run config (`graspxl_jax.config.train_config` with overrides).
-      objects: ``(source, asset)`` pairs, e.g. from `load_objects`.
+      objects: ``(source, asset)`` pairs, e.g. from `load_objects`; those whose scene MuJoCo
+        refuses are left out (`buildable_objects`; the manifest's ``refused_objects``).
       run_dir: the run directory (created).
       resume: continue from the latest complete checkpoint; the run's hand, objects and config
         must be those given.
@@ -331,12 +353,15 @@ def train(
 
     Raises:
       CheckpointError: resuming a missing, corrupt or mismatched run, or starting over one.
+      GraspXLError: no object's scene builds.
     """
     ensure_device_put_replicated()
     backend = resolve_backend(backend)
     run_dir = pathlib.Path(run_dir).absolute()  # orbax wants absolute paths
     spec = resolve_hand(cfg.hand)
     chunks = plan_chunks(cfg)
+    # An object MuJoCo refuses is left out here, not when its chunk builds its worlds.
+    objects, refused = buildable_objects(spec, cfg, objects, progress and len(objects) > 200)
     plan_policy, choose = closed_loop_base(cfg)  # read once: the identity and the worlds'
     identity = run_identity(cfg, spec, objects, plan_policy)
     manifest_path = run_dir / ckpt.RUN_MANIFEST
@@ -361,6 +386,8 @@ def train(
         versions=ckpt.versions(),
         terms=source_terms([s for s, _ in objects]),  # what the policy inherits beyond Apache-2.0
     )
+    if refused:
+        manifest["refused_objects"] = refused
     for note in manifest["terms"]:
         print(f"note: this run trains on {note}; its policy inherits those terms", file=sys.stderr)
     ckpt.write_json_atomic(manifest_path, manifest)

@@ -285,8 +285,15 @@ def test_results_table_from_fake_results(tmp_path):
     assert "- `t5-leap-mesh` (`make experiment NAME=t5-leap-mesh`): not run." in text
     # The friction table shows the paper's "original" 81.6 % for the same run as Table 2's 81.0.
     assert "| Original experiment | paper | 81.6 | — |" in text
+    # Tables come by the share of their experiments run: Table 3's three all ran, Table 2's
+    # not all; the friction table's none, so it follows both (file order: 2, 3, ..., friction).
+    headings = [ln for ln in lines if ln.startswith("## Table") or ln.startswith("## Supp")]
+    order = [h.split(":")[0] for h in headings]
+    assert order.index("## Table 3") < order.index("## Table 2") < order.index("## Supplementary")
     empty = render(CATALOGUE, tmp_path / "nothing")
     assert "| ours | not run" in empty and "| ours | 75.0" not in empty
+    # None run: file order.
+    assert [ln for ln in empty.splitlines() if ln.startswith("## ")][0].startswith("## Table 2")
 
 
 def test_docs_results_md_is_rendered_from_the_results():

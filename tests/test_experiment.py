@@ -256,8 +256,24 @@ def test_results_table_from_fake_results(tmp_path):
         if name == "t3-small":  # finished by a second call, `evaluate --resume-dir`
             result.update(n_batches=2, resumed_batches=1)
         (results / f"{name}.json").write_text(json.dumps(result))
+    # An ablation that lifts more than Ours where the paper's lifts less: the opposite
+    # direction, with both lines' outcomes.
+    (results / "t6-no-distance-procedural.json").write_text(
+        json.dumps(_fake_result("t6-no-distance-procedural", [True] * 4, [1.0] * 4))
+    )
+    for name in ("t6-no-distance-procedural", "t2-ours-procedural"):
+        result = json.loads((results / f"{name}.json").read_text())
+        n_won = result["overall"]["n_success"]
+        result["overall"]["outcomes"] = dict(success=n_won, dropped=4 - n_won)
+        (results / f"{name}.json").write_text(json.dumps(result))
     (results / "broken.json").write_text("{")  # skipped
     text = render(CATALOGUE, results)
+    assert (
+        "- **w/o Distance** against Ours: success +25.0 points here, -13.4 in the paper "
+        "(the opposite direction); midpoint -2.00 cm here, +0.05 in the paper (the opposite "
+        "direction)" in text
+    )
+    assert "Outcomes: success 100 %, against Ours's success 75 %, dropped 25 %." in text
     lines = text.splitlines()
     ours = [ln for ln in lines if "`t2-ours-procedural` |" in ln and "| ours |" in ln]
     # Table 2, and the same row as MANO / Ours / Dir.+Rot.+Mid. of Tables 5, 6 and 7.

@@ -57,5 +57,6 @@ TABLES = [
             for key, (label, *_) in ABLATIONS.items()
         )
         + (Line("Ours", ("t2-ours-procedural", "t2-ours-mesh")),),
+        reference="Ours",
     )
 ]

@@ -294,6 +294,7 @@ TABLES = [
         "objectives. Ours, seed 1 is Ours again with another seed, trained on the CPU: the "
         "spread between two runs of one recipe at this budget. The paper's runs trained "
         "~440 M steps.",
+        reference="Ours",
     ),
     Table(
         "3-shipped",

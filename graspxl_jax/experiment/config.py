@@ -226,6 +226,8 @@ class Table:
       groups: the test sets (column blocks).
       lines: the lines.
       note: a paragraph under the heading.
+      reference: the label of the line every other is compared with, metric by metric,
+        against the paper's same difference (an ablation table's "Ours"); "": none.
     """
 
     key: str
@@ -233,6 +235,7 @@ class Table:
     groups: tuple[Group, ...]
     lines: tuple[Line, ...]
     note: str = ""
+    reference: str = ""
 
 
 @dataclasses.dataclass(frozen=True)

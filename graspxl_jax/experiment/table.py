@@ -162,6 +162,83 @@ def _block(table: Table, g: int, catalogue: Catalogue, results: dict[str, dict])
     return out
 
 
+_BETTER = {"success": 1, "midpoint_cm": -1, "heading_rad": -1, "rotation_rad": -1, "contact": 1}
+_UNIT = {"success": "points", "midpoint_cm": "cm", "heading_rad": "rad", "rotation_rad": "rad"}
+
+
+def _direction(ours_d: float, paper_d: float) -> str:
+    if paper_d == 0 or ours_d == 0:
+        return "none in the paper" if paper_d == 0 else "none here"
+    return "the paper's direction" if (ours_d > 0) == (paper_d > 0) else "the opposite direction"
+
+
+def _outcomes(result: dict) -> str:
+    outcomes = result["overall"].get("outcomes", {})
+    n = max(1, sum(outcomes.values()))
+    return ", ".join(f"{k} {100 * v / n:.0f} %" for k, v in outcomes.items() if v)
+
+
+def directions(table: Table, g: int, catalogue: Catalogue, results: dict[str, dict]) -> list[str]:
+    """A bullet per line of ``table``'s group ``g`` against its ``reference`` line: each
+    metric's difference here and in the paper, and whether they go the same way; where the
+    success goes the other way, both lines' outcomes. Empty without a reference or results."""
+    group = table.groups[g]
+    metrics = [m for m in METRICS if m in group.metrics and m in _UNIT]
+
+    def numbers(line):
+        rows = _cell_rows(line.cells[g], catalogue)
+        found = [results[r.name] for r in rows if r.name in results]
+        if not rows or len(found) < len(rows):
+            return None
+        paper = line.paper[g] if line.paper is not None else rows[0].paper
+        return ours(found), paper or {}, found, rows
+
+    ref = next((ln for ln in table.lines if ln.label == table.reference), None)
+    base = numbers(ref) if ref is not None else None
+    if base is None:
+        return []
+    out = []
+    for line in table.lines:
+        got = numbers(line) if line is not ref else None
+        if got is None:
+            continue
+        diffs = []
+        for m in metrics:
+            a, b = got[0].get(m), base[0].get(m)
+            pa, pb = got[1].get(m), base[1].get(m)
+            if a is not None and b is not None and pa is not None and pb is not None:
+                if _shown(m, got[3]):
+                    diffs.append((m, a - b, pa - pb))
+        if not diffs:
+            continue
+
+        def here(m, d):
+            return f"{m.split('_')[0]} {d:+.{_DIGITS[m]}f} {_UNIT[m]}"
+
+        if all(pd == 0 for _, _, pd in diffs):  # a replicate: the paper prints one line
+            parts = [here(m, d) for m, d, _ in diffs]
+            head = f"- **{line.label}** against {ref.label}, the paper's numbers the same: "
+        else:
+            parts = [
+                f"{here(m, d)} here, {pd:+.{_DIGITS[m]}f} in the paper ({_direction(d, pd)})"
+                for m, d, pd in diffs
+            ]
+            head = f"- **{line.label}** against {ref.label}: "
+        text = head + "; ".join(parts) + "."
+        d = got[0]["success"] - base[0]["success"]
+        pd = got[1].get("success", 0.0) - base[1].get("success", 0.0)
+        one = len(got[2]) == len(base[2]) == 1
+        if pd != 0 and d != 0 and (d > 0) != (pd > 0) and one and _outcomes(base[2][0]):
+            text += (
+                f" Outcomes: {_outcomes(got[2][0])}, against {ref.label}'s {_outcomes(base[2][0])}."
+            )
+        out.append(text)
+    if out:
+        out.insert(0, f"Each line against {ref.label} ({group.title}), ours and the paper's:")
+        out.insert(1, "")
+    return out
+
+
 def _minutes(sessions: list[dict]) -> str:
     if not sessions:
         return "no training time recorded yet"
@@ -279,6 +356,9 @@ def render(catalogue: Catalogue, results_dir: str | pathlib.Path) -> str:
             out += [table.note, ""]
         for g in range(len(table.groups)):
             out += _block(table, g, catalogue, results) + [""]
+            if table.reference:
+                shown = directions(table, g, catalogue, results)
+                out += shown + ([""] if shown else [])
         names = []
         for line in table.lines:
             for cell in line.cells:

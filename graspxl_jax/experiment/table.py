@@ -58,7 +58,9 @@ terms: evaluated, never trained on) with the paper's own objectives
 (`python -m graspxl_jax.evaluate.paper_objectives`, docs/evaluation.md), under its protocol
 for them (all 48 objects, the URDFs' masses), with the hand against the table as in our
 scenes or passing through it as in the paper's. A row 10 points or more from the paper's
-success has its outcomes and its success per object category under its table. Tables come in
+success has its outcomes and its success per object category under its table; an ablation
+table compares each line with its reference (Ours), metric by metric, against the paper's same
+difference, and gives both lines' outcomes where the success goes the other way. Tables come in
 the order of how many of their experiments have run, the most first: the PartNet tables,
 then the stand-in ones.
 

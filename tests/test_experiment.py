@@ -89,6 +89,8 @@ def test_every_config_loads_and_its_overrides_apply():
     paper_run = rows["pn-paper-mano-partnet"].training.config()  # the paper's protocol
     assert paper_run.total_steps == 40_000_000 and paper_run.scene.hand_table_contact is False
     assert {c.phase for c in plan_chunks(paper_run)} == {"fixed", "free"}
+    # Its policy's scene is the one it trained in, through the table: against it, it is said.
+    assert rows["pn-paper-mano-partnet-table"].eval_overrides == ("scene.hand_table_contact=true",)
     # Table 6 on PartNet: four runs alike but for the ablated component.
     t6 = {k: rows[f"pn-t6-{k}-partnet"].training.config() for k in ABLATIONS_PN}
     for key, cfg in t6.items():

@@ -18,6 +18,8 @@ PER_OBJECT = 25
 """Each object's 25 objectives, as the paper (its ``<name>_label.pkl``, entries 0-24)."""
 
 THROUGH_TABLE = ("scene.hand_table_contact=false",)
+AGAINST_TABLE = ("scene.hand_table_contact=true",)
+"""For a policy trained through the table (an evaluation starts from its policy's scene)."""
 
 PARTNET_SET = ObjectSet(
     "partnet-test",
@@ -105,7 +107,7 @@ PARTNET_DIFFERS = (
 )
 SCENES = {  # key: (eval overrides, what differs)
     "partnet": (THROUGH_TABLE, "the hand passes through the table, as in the paper's scenes"),
-    "partnet-table": ((), "the hand collides with the table, as in our training"),
+    "partnet-table": ((), "the hand collides with the table, as in our scenes"),
 }
 PD_PAPER = paper(26.5, 4.30, 0.767, 0.857, 13.0)
 HAND_PAPER = {"mano": (OURS["procedural"], OURS["mesh"]), **HAND_PAPER}
@@ -137,7 +139,7 @@ for scene, (overrides, scene_differs) in SCENES.items():
             f"trained on the paper's 58 training objects with its curriculum, 40 M steps (the "
             f"paper: ~440 M); {scene_differs}.",
             training=PAPER_TRAINING,
-            eval_overrides=overrides,
+            eval_overrides=overrides or AGAINST_TABLE,
         )
     )
     for hand in HANDS:

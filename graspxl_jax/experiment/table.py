@@ -164,7 +164,6 @@ def _block(table: Table, g: int, catalogue: Catalogue, results: dict[str, dict])
     return out
 
 
-_BETTER = {"success": 1, "midpoint_cm": -1, "heading_rad": -1, "rotation_rad": -1, "contact": 1}
 _UNIT = {"success": "points", "midpoint_cm": "cm", "heading_rad": "rad", "rotation_rad": "rad"}
 
 

@@ -30,8 +30,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+import orbax.checkpoint as ocp
 
 from graspxl_jax import control
+from graspxl_jax.control.policy import RETRY_STD_SCALE, plan_noise
 from graspxl_jax.env import build_worlds, episode_steps
 from graspxl_jax.env.worlds import fitted_scene_config
 from graspxl_jax.evaluate import metrics
@@ -40,7 +42,7 @@ from graspxl_jax.evaluate.protocol import build_objectives, plan_trials, rollout
 from graspxl_jax.train import checkpoint as ckpt
 from graspxl_jax.train import load_objects
 
-STD_SCALE = control.policy.RETRY_STD_SCALE
+STD_SCALE = RETRY_STD_SCALE
 
 
 def collect(args) -> None:
@@ -85,9 +87,7 @@ def collect(args) -> None:
             draws.append(
                 np.zeros((len(batch), policy.action_size), np.float32)
                 if keys is None
-                else np.asarray(
-                    jax.vmap(lambda k: jax.random.normal(k, (policy.action_size,)))(keys)
-                )
+                else np.asarray(plan_noise(keys, policy.action_size))
             )
             print(
                 f"batch {b // args.max_worlds} draw {d}: {wins[-1].mean():.1%} "
@@ -179,8 +179,6 @@ def write(stored: ckpt.Stored, params, run_dir: pathlib.Path, args) -> pathlib.P
     with tempfile.TemporaryDirectory(dir=run_dir.parent) as tmp:
         brax_dir = pathlib.Path(tmp) / "brax"
         chunk = brax_dir / f"{step:012d}"
-        import orbax.checkpoint as ocp
-
         ocp.PyTreeCheckpointer().save(chunk.resolve(), params, force=True)
         shutil.copy(stored.path / "ppo_network_config.json", chunk)
         manifest = {

@@ -144,12 +144,17 @@ def _actor(policy: Policy):
     return ckpt.deterministic_actor(_stored(policy))
 
 
+def plan_noise(keys: jax.Array, action_size: int) -> jax.Array:
+    """``(N, U)`` standard-normal noise of a plan draw, world i's from ``keys[i]`` alone."""
+    return jax.vmap(lambda k: jax.random.normal(k, (action_size,)))(keys)
+
+
 def _plan_sampler(policy: Policy, keys: jax.Array, std_scale: float):
     """``choose(plan_obs) -> plan``: a draw per world from the plan policy's distribution,
-    its std times ``std_scale``; world i's noise comes from ``keys[i]`` alone, so a world's plan
-    does not depend on the other worlds of its batch."""
+    its std times ``std_scale``; world i's noise comes from ``keys[i]`` alone (`plan_noise`),
+    so a world's plan does not depend on the other worlds of its batch."""
     sample = ckpt.sampling_actor(_stored(policy), std_scale)
-    noise = jax.vmap(lambda k: jax.random.normal(k, (policy.action_size,)))(keys)
+    noise = plan_noise(keys, policy.action_size)
     return lambda obs: sample(obs, noise)
 
 

@@ -12,11 +12,13 @@ one model layout.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections import OrderedDict
 from collections.abc import Sequence
 
 import jax
 import numpy as np
+from tqdm import tqdm
 
 from graspxl_jax.env.batch import WorldBatch, stack_object_data
 from graspxl_jax.env.config import default_config
@@ -63,14 +65,27 @@ def fitted_scene_config(config: SceneConfig, assets: Sequence[ObjectAsset]) -> S
 
 
 def refused_objects(
-    hand: HandSpec, config: SceneConfig, assets: Sequence[ObjectAsset], progress: bool = False
-) -> dict[int, str]:
-    """The assets whose scene MuJoCo (or the slot check) refuses, by index, with the reason:
-    each compiled alone in the slot of the hand's scene fitted to all of them (5-60 ms an
-    object: MANO's the least, LEAP's meshes the most), so that a caller can leave them out
-    instead of failing a whole batch or run on one (``progress``: a bar)."""
+    hand: HandSpec,
+    config: SceneConfig,
+    objects: Sequence[tuple[str, ObjectAsset]],
+    progress: bool = False,
+) -> tuple[list[int], list[dict]]:
+    """Which ``(source, asset)`` pairs MuJoCo (or the slot check) refuses: each asset compiled
+    alone in the slot of the hand's scene fitted to all of them (5-60 ms an object: MANO's the
+    least, LEAP's meshes the most), so that a caller can leave them out instead of failing a
+    whole batch or run on one (``progress``: a bar).
+
+    Returns:
+      ``(kept, refused)``: the indices of the pairs that build, and a record per refused one
+      (``source``, ``status`` "scene", ``reason``), each also said on stderr.
+    """
+    assets = [a for _, a in objects]
     scene = world_scene(hand, fitted_scene_config(config, assets))
-    return scene_errors(scene, assets, progress)
+    errors = scene_errors(scene, assets, progress)
+    refused = [dict(source=objects[i][0], status="scene", reason=r) for i, r in errors.items()]
+    for d in refused:
+        tqdm.write(f"skipped {d['source']}: its scene fails ({d['reason']})", file=sys.stderr)
+    return [i for i in range(len(objects)) if i not in errors], refused
 
 
 def build_worlds(

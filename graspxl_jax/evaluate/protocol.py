@@ -345,13 +345,9 @@ def _drop_unbuildable(hand: HandSpec, objects, matched, scene_config: SceneConfi
     Raises:
       MeshError: no object's scene builds.
     """
-    errors = refused_objects(hand, scene_config or SceneConfig(), [a for _, a in objects])
-    if not errors:
+    keep, unbuildable = refused_objects(hand, scene_config or SceneConfig(), objects)
+    if not unbuildable:
         return objects, matched, []
-    unbuildable = [dict(source=objects[i][0], status="scene", reason=errors[i]) for i in errors]
-    for d in unbuildable:
-        _stderr(f"skipped {d['source']}: its scene fails ({d['reason']})")
-    keep = [i for i in range(len(objects)) if i not in errors]
     if not keep:
         raise MeshError(f"no object's scene builds: {unbuildable[0]['reason']}")
     new = {old: j for j, old in enumerate(keep)}

@@ -134,6 +134,15 @@ def _steps(result: dict) -> str:
     return f"{steps / 1e6:.1f} M"
 
 
+def _line_cell(line, g: int, catalogue: Catalogue, results: dict[str, dict]):
+    """``(rows, paper, found)`` of one line's cell in group ``g``: its rows, the paper's
+    numbers beside it and the results that exist (all of them when ``len(found) ==
+    len(rows)``)."""
+    rows = _cell_rows(line.cells[g], catalogue)
+    paper = (line.paper[g] if line.paper is not None else rows[0].paper) if rows else None
+    return rows, paper, [results[r.name] for r in rows if r.name in results]
+
+
 def _block(table: Table, g: int, catalogue: Catalogue, results: dict[str, dict]) -> list[str]:
     group = table.groups[g]
     metrics = [m for m in METRICS if m in group.metrics]
@@ -141,14 +150,12 @@ def _block(table: Table, g: int, catalogue: Catalogue, results: dict[str, dict])
     out = [f"**{group.title}**", "", "| " + " | ".join(head) + " |"]
     out.append("|" + "---|" * len(head))
     for line in table.lines:
-        rows = _cell_rows(line.cells[g], catalogue)
+        rows, paper, found = _line_cell(line, g, catalogue, results)
         if not rows:
             continue
-        paper = line.paper[g] if line.paper is not None else rows[0].paper
         cells = [_fmt(m, (paper or {}).get(m)) if _shown(m, rows) else "—" for m in metrics]
         out.append("| " + " | ".join([line.label, "paper", *cells, "", "", ""]) + " |")
         names = ", ".join(f"`{r.name}`" for r in rows)
-        found = [results[r.name] for r in rows if r.name in results]
         if len(found) < len(rows):
             cells = [NOT_RUN if _shown(m, rows) else "—" for m in metrics]
             out.append("| " + " | ".join(["", "ours", *cells, "", "", names]) + " |")
@@ -174,6 +181,7 @@ def _direction(ours_d: float, paper_d: float) -> str:
 
 
 def _outcomes(result: dict) -> str:
+    """Where a result's trials end, as shares (``success 25 %, dropped 59 %``)."""
     outcomes = result["overall"].get("outcomes", {})
     n = max(1, sum(outcomes.values()))
     return ", ".join(f"{k} {100 * v / n:.0f} %" for k, v in outcomes.items() if v)
@@ -187,11 +195,9 @@ def directions(table: Table, g: int, catalogue: Catalogue, results: dict[str, di
     metrics = [m for m in METRICS if m in group.metrics and m in _UNIT]
 
     def numbers(line):
-        rows = _cell_rows(line.cells[g], catalogue)
-        found = [results[r.name] for r in rows if r.name in results]
+        rows, paper, found = _line_cell(line, g, catalogue, results)
         if not rows or len(found) < len(rows):
             return None
-        paper = line.paper[g] if line.paper is not None else rows[0].paper
         return ours(found), paper or {}, found, rows
 
     ref = next((ln for ln in table.lines if ln.label == table.reference), None)
@@ -265,9 +271,6 @@ def category(source: str) -> str:
 def breakdown(result: dict) -> str:
     """Where the trials end (`graspxl_jax.evaluate.metrics.outcomes`) and the success per
     object category, in a sentence."""
-    outcomes = result["overall"].get("outcomes", {})
-    n = max(1, sum(outcomes.values()))
-    ends = ", ".join(f"{k} {100 * v / n:.0f} %" for k, v in outcomes.items() if v)
     per: dict[str, list[int]] = {}
     for t in result.get("trials", []):
         tally = per.setdefault(category(t["object"]), [0, 0])
@@ -276,7 +279,7 @@ def breakdown(result: dict) -> str:
     cats = sorted(per.items(), key=lambda kv: (kv[1][0] / kv[1][1], kv[0]))
     shown = "; ".join(f"{c} {100 * a / b:.0f} % of {b}" for c, (a, b) in cats[:8])
     more = f" (and {len(cats) - 8} more)" if len(cats) > 8 else ""
-    return f"Outcomes: {ends}. Success by category, lowest first: {shown}{more}."
+    return f"Outcomes: {_outcomes(result)}. Success by category, lowest first: {shown}{more}."
 
 
 def _note(row: Row, result: dict | None) -> str:

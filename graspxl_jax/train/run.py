@@ -99,11 +99,8 @@ def buildable_objects(
     Raises:
       GraspXLError: no object's scene builds.
     """
-    errors = refused_objects(spec, scene_config(cfg), [a for _, a in objects], progress)
-    refused = [dict(source=objects[i][0], status="scene", reason=r) for i, r in errors.items()]
-    for d in refused:
-        print(f"skipped {d['source']}: its scene fails ({d['reason']})", file=sys.stderr)
-    kept = [o for i, o in enumerate(objects) if i not in errors]
+    keep, refused = refused_objects(spec, scene_config(cfg), objects, progress)
+    kept = [objects[i] for i in keep]
     if not kept:
         raise GraspXLError(f"no training object's scene builds: {refused[0]['reason']}")
     return kept, refused
